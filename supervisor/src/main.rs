@@ -1,0 +1,40 @@
+//! `peg`: the command users run (CONTRACT.md, "Commands").
+
+mod fis_cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Debug, Parser)]
+#[command(name = "peg", version, about = "Pursuit-evasion games on real terrain")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
+    Fis(fis_cmd::FisArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Fis(a) => fis_cmd::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            // Every error that reaches here is about the user's input (files,
+            // flags, scenario): CONTRACT says exit 2. Failed games and checks
+            // return exit 1 through `Ok`.
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,22 @@
+//! # peg-tests
+//!
+//! End-to-end tests that run the real `peg` binaries as a user would. The
+//! library part only finds those binaries; the tests live in `tests/`.
+
+use std::path::PathBuf;
+
+/// The path of a workspace binary (`peg`, later `peg-world`, `peg-agent`),
+/// built beside this test executable by `cargo test --workspace` or
+/// `cargo nextest run --workspace`.
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test-exe> -> target/<profile>/<name>
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target profile directory");
+    let path = dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        path.exists(),
+        "{} not built: run the tests with --workspace so that cargo builds every binary",
+        path.display()
+    );
+    path
+}

@@ -1,0 +1,1 @@
+//! DEM import (`SPEC §2`, imported terrain). Being written.

@@ -1,0 +1,18 @@
+//! # peg-world
+//!
+//! Owns the world of a peg game: the grid geometry and conventions
+//! (`SPEC §1`), the terrain layers (heights, regions, obstacles; `SPEC §2`),
+//! scenario files and the built-in presets, the seeded terrain generator,
+//! DEM import, reachability checks, and the seeded random streams every
+//! process derives from the game seed.
+//!
+//! It must not decide anything an agent or the referee decides, draw
+//! pictures, or talk to other processes: it is the data everyone agrees on.
+
+pub mod dem;
+pub mod geometry;
+pub mod rng;
+pub mod terrain;
+
+pub use geometry::{Cell, Move};
+pub use terrain::{Level, ObstacleType, Region, Terrain, TerrainView};
