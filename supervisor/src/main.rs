@@ -1,6 +1,10 @@
 //! `peg`: the command users run (CONTRACT.md, "Commands").
 
 mod fis_cmd;
+mod output;
+mod render_cmd;
+mod run_cmd;
+mod scenario_args;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -14,6 +18,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run one game (for now: resolve and check the scenario).
+    Run(run_cmd::RunArgs),
+    /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
+    Render(render_cmd::RenderArgs),
     /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
     Fis(fis_cmd::FisArgs),
 }
@@ -25,6 +33,8 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(a) => run_cmd::run(a),
+        Command::Render(a) => render_cmd::run(a),
         Command::Fis(a) => fis_cmd::run(a),
     };
     match result {

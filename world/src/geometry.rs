@@ -39,7 +39,10 @@ impl Cell {
     /// The neighbour reached by `m`.
     pub const fn step(self, m: Move) -> Cell {
         let (dx, dy) = m.delta();
-        Cell { x: self.x + dx, y: self.y + dy }
+        Cell {
+            x: self.x + dx,
+            y: self.y + dy,
+        }
     }
 
     /// Chebyshev distance: "inside an `n x n` zone" is `chebyshev <= (n-1)/2` (`SPEC §1`).

@@ -16,3 +16,11 @@ pub mod terrain;
 
 pub use geometry::{Cell, Move};
 pub use terrain::{Level, ObstacleType, Region, Terrain, TerrainView};
+pub mod assemble;
+pub mod generate;
+pub mod presets;
+pub mod reach;
+pub mod scenario;
+
+pub use assemble::build_terrain;
+pub use scenario::{Mode, Scenario, ScenarioError};

@@ -97,10 +97,26 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_independent() {
-        let a: Vec<u64> = (0..4).scan(Stream::new(7, Role::World, Purpose::Heights), |s, _| Some(s.next_u64())).collect();
-        let b: Vec<u64> = (0..4).scan(Stream::new(7, Role::World, Purpose::Heights), |s, _| Some(s.next_u64())).collect();
-        let c: Vec<u64> = (0..4).scan(Stream::new(7, Role::World, Purpose::Regions), |s, _| Some(s.next_u64())).collect();
-        let d: Vec<u64> = (0..4).scan(Stream::new(8, Role::World, Purpose::Heights), |s, _| Some(s.next_u64())).collect();
+        let a: Vec<u64> = (0..4)
+            .scan(Stream::new(7, Role::World, Purpose::Heights), |s, _| {
+                Some(s.next_u64())
+            })
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .scan(Stream::new(7, Role::World, Purpose::Heights), |s, _| {
+                Some(s.next_u64())
+            })
+            .collect();
+        let c: Vec<u64> = (0..4)
+            .scan(Stream::new(7, Role::World, Purpose::Regions), |s, _| {
+                Some(s.next_u64())
+            })
+            .collect();
+        let d: Vec<u64> = (0..4)
+            .scan(Stream::new(8, Role::World, Purpose::Heights), |s, _| {
+                Some(s.next_u64())
+            })
+            .collect();
         assert_eq!(a, b);
         assert_ne!(a, c);
         assert_ne!(a, d);

@@ -141,7 +141,9 @@ pub enum LayerError {
     BadHeight { cell: Cell, value: f32 },
     #[error("region code at cell {cell} is {value}, expected 0 (go), 4 (slow-go) or 8 (no-go)")]
     BadRegion { cell: Cell, value: u8 },
-    #[error("obstacle value at cell {cell} is {value}, expected 0 (none), 1 (type 1) or 2 (type 2)")]
+    #[error(
+        "obstacle value at cell {cell} is {value}, expected 0 (none), 1 (type 1) or 2 (type 2)"
+    )]
     BadObstacle { cell: Cell, value: u8 },
 }
 
@@ -158,7 +160,11 @@ impl Terrain {
         obstacles: Vec<u8>,
     ) -> Result<Terrain, LayerError> {
         if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-            return Err(LayerError::BadSize { width, height, max: MAX_SIDE });
+            return Err(LayerError::BadSize {
+                width,
+                height,
+                max: MAX_SIDE,
+            });
         }
         let n = width as usize * height as usize;
         for (layer, got) in [
@@ -167,20 +173,41 @@ impl Terrain {
             ("obstacles", obstacles.len()),
         ] {
             if got != n {
-                return Err(LayerError::WrongLength { layer, got, expected: n, width, height });
+                return Err(LayerError::WrongLength {
+                    layer,
+                    got,
+                    expected: n,
+                    width,
+                    height,
+                });
             }
         }
         let cell = |i: usize| Cell::new((i % width as usize) as i32, (i / width as usize) as i32);
         if let Some(i) = heights.iter().position(|h| !(0.0..=1.0).contains(h)) {
-            return Err(LayerError::BadHeight { cell: cell(i), value: heights[i] });
+            return Err(LayerError::BadHeight {
+                cell: cell(i),
+                value: heights[i],
+            });
         }
         if let Some(i) = regions.iter().position(|r| Region::from_code(*r).is_none()) {
-            return Err(LayerError::BadRegion { cell: cell(i), value: regions[i] });
+            return Err(LayerError::BadRegion {
+                cell: cell(i),
+                value: regions[i],
+            });
         }
         if let Some(i) = obstacles.iter().position(|o| *o > 2) {
-            return Err(LayerError::BadObstacle { cell: cell(i), value: obstacles[i] });
+            return Err(LayerError::BadObstacle {
+                cell: cell(i),
+                value: obstacles[i],
+            });
         }
-        Ok(Terrain { width, height, heights, regions, obstacles })
+        Ok(Terrain {
+            width,
+            height,
+            heights,
+            regions,
+            obstacles,
+        })
     }
 
     /// A borrowed view: the one type every reader of a terrain uses.
@@ -202,7 +229,8 @@ impl Terrain {
         self.height
     }
 
-    /// Mutable layers, for generators and importers inside this crate.
+    /// Mutable layers, for tests that alter one cell.
+    #[cfg(test)]
     pub(crate) fn layers_mut(&mut self) -> (&mut [f32], &mut [u8], &mut [u8]) {
         (&mut self.heights, &mut self.regions, &mut self.obstacles)
     }
@@ -230,9 +258,13 @@ impl<'a> TerrainView<'a> {
         obstacles: &'a [u8],
     ) -> Option<TerrainView<'a>> {
         let n = width as usize * height as usize;
-        (heights.len() == n && regions.len() == n && obstacles.len() == n).then_some(
-            TerrainView { width, height, heights, regions, obstacles },
-        )
+        (heights.len() == n && regions.len() == n && obstacles.len() == n).then_some(TerrainView {
+            width,
+            height,
+            heights,
+            regions,
+            obstacles,
+        })
     }
 
     pub fn width(&self) -> u32 {
@@ -261,11 +293,15 @@ impl<'a> TerrainView<'a> {
 
     /// Row-major index of an on-grid cell.
     pub fn index(&self, c: Cell) -> Option<usize> {
-        self.contains(c).then(|| c.y as usize * self.width as usize + c.x as usize)
+        self.contains(c)
+            .then(|| c.y as usize * self.width as usize + c.x as usize)
     }
 
     pub fn cell_of(&self, i: usize) -> Cell {
-        Cell::new((i % self.width as usize) as i32, (i / self.width as usize) as i32)
+        Cell::new(
+            (i % self.width as usize) as i32,
+            (i / self.width as usize) as i32,
+        )
     }
 
     /// Height in `[0, 1]`; off-grid cells read as 0.
@@ -281,7 +317,8 @@ impl<'a> TerrainView<'a> {
     }
 
     pub fn obstacle(&self, c: Cell) -> Option<ObstacleType> {
-        self.index(c).and_then(|i| ObstacleType::from_layer_value(self.obstacles[i]))
+        self.index(c)
+            .and_then(|i| ObstacleType::from_layer_value(self.obstacles[i]))
     }
 
     /// On the grid, not no-go, no obstacle (`SPEC §2`: an obstacle cell is never enterable).
@@ -347,10 +384,12 @@ pub struct Census {
 /// Lower-case hex of a byte string.
 pub fn hex(bytes: &[u8]) -> String {
     use std::fmt::Write;
-    bytes.iter().fold(String::with_capacity(bytes.len() * 2), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    })
+    bytes
+        .iter()
+        .fold(String::with_capacity(bytes.len() * 2), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
 }
 
 #[cfg(test)]
@@ -358,9 +397,13 @@ mod tests {
     use super::*;
 
     fn tiny() -> Terrain {
-        Terrain::from_layers(3, 2, vec![0.0, 0.5, 1.0, 0.2, 0.79, 0.8], vec![0, 4, 8, 0, 0, 0], vec![
-            0, 0, 0, 1, 2, 0,
-        ])
+        Terrain::from_layers(
+            3,
+            2,
+            vec![0.0, 0.5, 1.0, 0.2, 0.79, 0.8],
+            vec![0, 4, 8, 0, 0, 0],
+            vec![0, 0, 0, 1, 2, 0],
+        )
         .unwrap()
     }
 
@@ -393,10 +436,23 @@ mod tests {
 
     #[test]
     fn bad_layers_are_named() {
-        let e = Terrain::from_layers(2, 1, vec![0.0, f32::NAN], vec![0, 0], vec![0, 0]).unwrap_err();
-        assert!(matches!(e, LayerError::BadHeight { cell: Cell { x: 1, y: 0 }, .. }), "{e}");
+        let e =
+            Terrain::from_layers(2, 1, vec![0.0, f32::NAN], vec![0, 0], vec![0, 0]).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                LayerError::BadHeight {
+                    cell: Cell { x: 1, y: 0 },
+                    ..
+                }
+            ),
+            "{e}"
+        );
         let e = Terrain::from_layers(2, 1, vec![0.0; 2], vec![0, 3], vec![0, 0]).unwrap_err();
-        assert!(e.to_string().contains("region code at cell (1, 0) is 3"), "{e}");
+        assert!(
+            e.to_string().contains("region code at cell (1, 0) is 3"),
+            "{e}"
+        );
         let e = Terrain::from_layers(2, 1, vec![0.0; 3], vec![0, 0], vec![0, 0]).unwrap_err();
         assert!(e.to_string().contains("`heights` has 3 values"), "{e}");
     }

@@ -1,0 +1,191 @@
+//! From a resolved scenario to its terrain (`SPEC §2`): generated layers,
+//! DEM heights and layer files, cleared start areas, and the checks that
+//! every named position is enterable and reachable.
+
+use crate::dem;
+use crate::generate;
+use crate::geometry::Cell;
+use crate::reach::reachable_from;
+use crate::scenario::{GameAgent, Scenario, ScenarioError};
+use crate::terrain::{ObstacleType, Region, Terrain};
+
+/// Builds the terrain of `s` and checks its positions. `label` names the
+/// scenario in messages (a file path or `preset sim5`).
+pub fn build_terrain(s: &Scenario, label: &str) -> Result<Terrain, ScenarioError> {
+    let terr = |message: String| ScenarioError::Terrain {
+        file: label.to_string(),
+        message,
+    };
+    let (w, h) = (s.terrain.width, s.terrain.height);
+    let g = &s.terrain.generator;
+    let agents = s
+        .game_agents()
+        .map_err(|(field, message)| ScenarioError::Invalid {
+            file: label.to_string(),
+            field,
+            message,
+        })?;
+    let dem_err = |e: dem::DemError| terr(e.to_string());
+
+    let (heights, nodata) = match &s.terrain.dem {
+        Some(path) => {
+            let raster = dem::read_raster(path).map_err(dem_err)?;
+            let fitted = dem::fit_heights(&raster, w, h, s.terrain.fit, s.terrain.crop_origin)
+                .map_err(dem_err)?;
+            let (heights, nodata) = dem::normalise(&fitted).map_err(dem_err)?;
+            (heights, Some(nodata))
+        }
+        None => (generate::heights(w, h, g, s.terrain_seed()), None),
+    };
+
+    let layer = |path: &std::path::Path| -> Result<Vec<f32>, ScenarioError> {
+        let r = dem::read_raster(path).map_err(dem_err)?;
+        Ok(
+            dem::fit_layer(&r, w, h, s.terrain.fit, s.terrain.crop_origin)
+                .map_err(dem_err)?
+                .data,
+        )
+    };
+    let cell_of = |i: usize| Cell::new((i % w as usize) as i32, (i / w as usize) as i32);
+
+    let (mut regions, regions_generated) = match &s.terrain.regions {
+        Some(path) => {
+            let values = layer(path)?;
+            let mut codes = Vec::with_capacity(values.len());
+            for (i, v) in values.into_iter().enumerate() {
+                codes.push(match v {
+                    v if v.is_nan() => Region::NoGo.code(),
+                    0.0 => Region::Go.code(),
+                    4.0 => Region::SlowGo.code(),
+                    8.0 => Region::NoGo.code(),
+                    v => {
+                        return Err(terr(format!(
+                            "{}: value {v} at cell {}, expected a region code 0 (go), 4 (slow-go) or 8 (no-go)",
+                            path.display(),
+                            cell_of(i)
+                        )));
+                    }
+                });
+            }
+            (codes, false)
+        }
+        None => (generate::regions(w, h, g, s.terrain_seed()), true),
+    };
+    // Cells the DEM has no data for are unknown ground: no-go.
+    if let Some(mask) = &nodata {
+        for (r, &missing) in regions.iter_mut().zip(mask) {
+            if missing {
+                *r = Region::NoGo.code();
+            }
+        }
+    }
+    if regions_generated {
+        clear_around(
+            &mut regions,
+            w,
+            h,
+            &agents,
+            g.clear_radius,
+            Region::Go.code(),
+        );
+    }
+
+    let obstacles = match &s.terrain.obstacles {
+        Some(path) => {
+            let values = layer(path)?;
+            let mut out = Vec::with_capacity(values.len());
+            for (i, v) in values.into_iter().enumerate() {
+                out.push(match v {
+                    v if v.is_nan() || v == 0.0 => 0,
+                    1.0 | 9.0 => ObstacleType::Type1.layer_value(),
+                    2.0 | 7.0 => ObstacleType::Type2.layer_value(),
+                    v => {
+                        return Err(terr(format!(
+                            "{}: value {v} at cell {}, expected 0 (none), 1 or 9 (type 1), 2 or 7 (type 2)",
+                            path.display(),
+                            cell_of(i)
+                        )));
+                    }
+                });
+            }
+            out
+        }
+        None => {
+            let mut o = generate::obstacles(&regions, g, s.obstacle_seed());
+            clear_around(&mut o, w, h, &agents, g.clear_radius, 0);
+            o
+        }
+    };
+
+    let terrain =
+        Terrain::from_layers(w, h, heights, regions, obstacles).map_err(|e| terr(e.to_string()))?;
+    check_positions(&terrain, &agents, label)?;
+    Ok(terrain)
+}
+
+/// Sets `layer` to `value` within Chebyshev `radius` of every start and
+/// destination, so generated terrain never buries a named position.
+fn clear_around(layer: &mut [u8], w: u32, h: u32, agents: &[GameAgent], radius: u32, value: u8) {
+    let r = radius as i32;
+    for c in agents
+        .iter()
+        .flat_map(|a| std::iter::once(a.start).chain(a.destination))
+    {
+        for y in (c.y - r).max(0)..=(c.y + r).min(h as i32 - 1) {
+            for x in (c.x - r).max(0)..=(c.x + r).min(w as i32 - 1) {
+                layer[y as usize * w as usize + x as usize] = value;
+            }
+        }
+    }
+}
+
+/// `SPEC §2`: starts and destinations on enterable cells and mutually
+/// reachable. The message names the point that is cut off.
+fn check_positions(t: &Terrain, agents: &[GameAgent], label: &str) -> Result<(), ScenarioError> {
+    let v = t.view();
+    let invalid = |field: String, message: String| ScenarioError::Invalid {
+        file: label.to_string(),
+        field,
+        message,
+    };
+    for a in agents {
+        for (what, c) in
+            std::iter::once(("start", a.start)).chain(a.destination.map(|d| ("destination", d)))
+        {
+            if !v.is_enterable(c) {
+                let why = match v.obstacle(c) {
+                    Some(ObstacleType::Type1) => "on a type-1 obstacle".to_string(),
+                    Some(ObstacleType::Type2) => "on a type-2 obstacle".to_string(),
+                    None => "in a no-go region".to_string(),
+                };
+                return Err(invalid(
+                    format!("agents.{}.{what}", a.role.name()),
+                    format!("{c} is {why}"),
+                ));
+            }
+        }
+    }
+    let first = &agents[0];
+    let reach = reachable_from(v, first.start);
+    let unreached = |c: Cell| !reach[v.index(c).expect("checked on grid")];
+    let mut points: Vec<(String, Cell)> = Vec::new();
+    for a in agents {
+        points.push((format!("agents.{}.start", a.role.name()), a.start));
+        if let Some(d) = a.destination {
+            points.push((format!("agents.{}.destination", a.role.name()), d));
+        }
+    }
+    for (field, c) in points.iter().skip(1) {
+        if unreached(*c) {
+            return Err(invalid(
+                field.clone(),
+                format!(
+                    "{c} is cut off from agents.{}.start {}: no path of Moore moves over go and slow-go cells without obstacles",
+                    first.role.name(),
+                    first.start
+                ),
+            ));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,831 @@
+//! Scenario files (TOML) and their resolution (`SPEC §2`, `§8`, `§9`).
+//!
+//! A scenario file is a partial description laid over a base: the built-in
+//! `default` scenario or a preset named by `base = "sim5"`. Every key is
+//! optional in the file; unknown keys are errors. The resolved [`Scenario`]
+//! is complete and prints back as TOML (`--print-scenario`), and that print
+//! parses again to the same scenario.
+
+use crate::geometry::Cell;
+use crate::presets;
+use crate::terrain::Level;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The four game modes (`SPEC §9`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    Single,
+    SingleLearn,
+    Pe,
+    PeLearn,
+}
+
+impl Mode {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Mode::Single => "single",
+            Mode::SingleLearn => "single-learn",
+            Mode::Pe => "pe",
+            Mode::PeLearn => "pe-learn",
+        }
+    }
+
+    /// Pursuit-evasion (evader and pursuer) rather than a single rover.
+    pub const fn is_pursuit(self) -> bool {
+        matches!(self, Mode::Pe | Mode::PeLearn)
+    }
+
+    pub const fn learns(self) -> bool {
+        matches!(self, Mode::SingleLearn | Mode::PeLearn)
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Mode, String> {
+        match s {
+            "single" => Ok(Mode::Single),
+            "single-learn" => Ok(Mode::SingleLearn),
+            "pe" => Ok(Mode::Pe),
+            "pe-learn" => Ok(Mode::PeLearn),
+            _ => Err(format!(
+                "unknown mode `{s}`, expected single, single-learn, pe or pe-learn"
+            )),
+        }
+    }
+}
+
+/// A complete scenario: everything a game needs besides the seed's draws.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scenario {
+    /// A name for summaries and result files.
+    pub name: String,
+    /// Only in files: the scenario this file is laid over (`default` when absent).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub base: Option<String>,
+    pub mode: Mode,
+    /// The game seed (`SPEC §1`): every random stream derives from it.
+    pub seed: u64,
+    /// The game ends in `timeout` after this many ticks (`SPEC §8`).
+    pub max_ticks: u32,
+    pub terrain: TerrainSpec,
+    pub obstacles: ObstacleTypes,
+    pub agents: Agents,
+    pub intel: Intel,
+    pub fis: FisSettings,
+}
+
+/// Where the terrain comes from and its grid (`SPEC §2`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TerrainSpec {
+    pub width: u32,
+    pub height: u32,
+    /// Seed of the generated heights and regions; the game seed when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Seed of the obstacle placement alone; the terrain seed when absent.
+    /// (Thesis simulations 1 and 3 differ only in their obstacle placement.)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacle_seed: Option<u64>,
+    /// A DEM file for the heights (`.asc`, `.tif`, `.tiff`, `.png`), relative
+    /// to the scenario file. Regions and obstacles are still generated unless
+    /// their layers are given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dem: Option<PathBuf>,
+    /// A layer of region codes (0 go, 4 slow-go, 8 no-go), same shape as the DEM.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub regions: Option<PathBuf>,
+    /// A layer of obstacles (0 none; 1 or 9 type 1; 2 or 7 type 2), same shape as the DEM.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<PathBuf>,
+    /// How files larger or smaller than the grid are fitted to it.
+    pub fit: crate::dem::Fit,
+    /// With `fit = "crop"`: the south-west corner of the window, in file
+    /// cells (x east, y north); the centred window when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub crop_origin: Option<[u32; 2]>,
+    pub generator: GeneratorSettings,
+}
+
+/// Parameters of the generated terrain (`SPEC §2`, default terrain).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GeneratorSettings {
+    /// Size in cells of the largest relief features (the first fBm octave).
+    pub feature_size: f64,
+    /// Amplitude ratio between successive octaves (0.5 is classic fBm; higher is rougher).
+    pub roughness: f64,
+    /// Share of the grid that is no-go, in coherent blobs.
+    pub no_go_fraction: f64,
+    /// Share of the grid that is slow-go, in coherent blobs.
+    pub slow_go_fraction: f64,
+    /// Size in cells of the region blobs.
+    pub blob_size: f64,
+    /// Probability that a go or slow-go cell holds an obstacle.
+    pub obstacle_density: f64,
+    /// Share of obstacles that are of type 1.
+    pub type1_fraction: f64,
+    /// Cells within this Chebyshev radius of a start or destination are made
+    /// go and obstacle-free, so that the named positions are always usable.
+    pub clear_radius: u32,
+}
+
+/// Lethality and penetrability of one obstacle type (`SPEC §2`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleAttributes {
+    pub lethality: Level,
+    pub penetrability: Level,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObstacleTypes {
+    pub type1: ObstacleAttributes,
+    pub type2: ObstacleAttributes,
+}
+
+/// One agent's attributes and positions (`SPEC §2`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AgentSpec {
+    pub armour: Level,
+    pub camouflage: Level,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<Cell>,
+    /// Rover and evader: the destination. The pursuer has none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub destination: Option<Cell>,
+}
+
+/// The agents a scenario names. Single-agent modes use `rover`, or the
+/// evader's spec when no rover is given; pursuit modes use evader and pursuer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Agents {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rover: Option<AgentSpec>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evader: Option<AgentSpec>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pursuer: Option<AgentSpec>,
+}
+
+/// Intel periods (`SPEC §8`), in the receiving agent's own decisions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Intel {
+    /// The evader is told the pursuer's octant every this many of its decisions.
+    pub evader_period: u32,
+    /// The pursuer is told the evader's octant every this many of its decisions.
+    pub pursuer_period: u32,
+}
+
+/// How percept inputs become FIS inputs (`SPEC §4.2`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InputMode {
+    /// A random value inside the class range (the thesis).
+    Sampled,
+    /// The crisp measurement, or the class centre.
+    Crisp,
+}
+
+/// Output sampling of the defuzzifier (`SPEC §5.1`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Grid {
+    /// `linspace(lo, hi, points)`, end points included.
+    Matlab,
+    /// fuzzylite's midpoint rule with `points` samples.
+    Midpoint,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FisSettings {
+    pub inputs: InputMode,
+    pub grid: Grid,
+    pub points: u32,
+    /// A folder of `fis1.fis` .. `fis5.fis` overriding the built-in systems.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dir: Option<PathBuf>,
+}
+
+impl Default for Scenario {
+    /// The built-in `default` scenario: a pursuit-evasion game across the
+    /// generated 300 x 300 terrain, corner to corner (positions of thesis
+    /// simulation 7).
+    fn default() -> Scenario {
+        Scenario {
+            name: "default".into(),
+            base: None,
+            mode: Mode::Pe,
+            seed: 1,
+            max_ticks: 3000,
+            terrain: TerrainSpec::default(),
+            obstacles: ObstacleTypes::default(),
+            agents: Agents {
+                rover: None,
+                evader: Some(AgentSpec {
+                    start: Some(Cell::new(30, 29)),
+                    destination: Some(Cell::new(260, 290)),
+                    ..AgentSpec::default()
+                }),
+                pursuer: Some(AgentSpec {
+                    start: Some(Cell::new(250, 30)),
+                    ..AgentSpec::default()
+                }),
+            },
+            intel: Intel::default(),
+            fis: FisSettings::default(),
+        }
+    }
+}
+
+impl Default for TerrainSpec {
+    fn default() -> Self {
+        TerrainSpec {
+            width: 300,
+            height: 300,
+            seed: None,
+            obstacle_seed: None,
+            dem: None,
+            regions: None,
+            obstacles: None,
+            fit: crate::dem::Fit::Resample,
+            crop_origin: None,
+            generator: GeneratorSettings::default(),
+        }
+    }
+}
+
+impl Default for GeneratorSettings {
+    /// About 2 % obstacles put at least one obstacle in ~80 % of 9 x 9
+    /// windows (`1 - 0.98^81`), as `SPEC §2` asks, while leaving routes open.
+    fn default() -> Self {
+        GeneratorSettings {
+            feature_size: 96.0,
+            roughness: 0.5,
+            no_go_fraction: 0.08,
+            slow_go_fraction: 0.15,
+            blob_size: 40.0,
+            obstacle_density: 0.02,
+            type1_fraction: 0.5,
+            clear_radius: 2,
+        }
+    }
+}
+
+impl Default for ObstacleTypes {
+    /// Type 1 less lethal and more penetrable than type 2 (thesis §4.1).
+    fn default() -> Self {
+        ObstacleTypes {
+            type1: ObstacleAttributes {
+                lethality: Level::Low,
+                penetrability: Level::High,
+            },
+            type2: ObstacleAttributes {
+                lethality: Level::High,
+                penetrability: Level::Low,
+            },
+        }
+    }
+}
+
+impl Default for ObstacleAttributes {
+    fn default() -> Self {
+        ObstacleAttributes {
+            lethality: Level::Medium,
+            penetrability: Level::Medium,
+        }
+    }
+}
+
+impl Default for AgentSpec {
+    fn default() -> Self {
+        AgentSpec {
+            armour: Level::High,
+            camouflage: Level::High,
+            start: None,
+            destination: None,
+        }
+    }
+}
+
+impl Default for Intel {
+    fn default() -> Self {
+        Intel {
+            evader_period: 5,
+            pursuer_period: 10,
+        }
+    }
+}
+
+impl Default for FisSettings {
+    fn default() -> Self {
+        FisSettings {
+            inputs: InputMode::Sampled,
+            grid: Grid::Matlab,
+            points: 101,
+            dir: None,
+        }
+    }
+}
+
+/// Which agent of a game, as the referee and the results name them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AgentRole {
+    Rover,
+    Evader,
+    Pursuer,
+}
+
+impl AgentRole {
+    pub const fn name(self) -> &'static str {
+        match self {
+            AgentRole::Rover => "rover",
+            AgentRole::Evader => "evader",
+            AgentRole::Pursuer => "pursuer",
+        }
+    }
+}
+
+/// An agent of a resolved game: role, attributes and checked positions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GameAgent {
+    pub role: AgentRole,
+    pub armour: Level,
+    pub camouflage: Level,
+    pub start: Cell,
+    pub destination: Option<Cell>,
+}
+
+/// Why a scenario cannot be used. Each message names the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// Syntax, wrong types and unknown keys: toml's message carries line and column.
+    #[error("{file}: {message}")]
+    Toml { file: String, message: String },
+    #[error("{file}: `base = \"{name}\"`: no such scenario; built-in ones are {known}")]
+    UnknownBase {
+        file: String,
+        name: String,
+        known: String,
+    },
+    #[error("unknown preset `{name}`; built-in ones are {known}")]
+    UnknownPreset { name: String, known: String },
+    #[error("{file}: `{field}`: {message}")]
+    Invalid {
+        file: String,
+        field: String,
+        message: String,
+    },
+    #[error("{file}: terrain: {message}")]
+    Terrain { file: String, message: String },
+}
+
+/// The base name of [`Scenario::blank`].
+pub const BLANK: &str = "blank";
+
+/// Where a scenario came from, for messages and for relative paths.
+#[derive(Debug, Clone)]
+pub struct Origin {
+    /// The name used in messages: a path, or `preset sim5`.
+    pub label: String,
+    /// Folder that relative file names are resolved against.
+    pub dir: PathBuf,
+}
+
+impl Origin {
+    pub fn preset(name: &str) -> Origin {
+        Origin {
+            label: format!("preset `{name}`"),
+            dir: PathBuf::from("."),
+        }
+    }
+}
+
+/// Lays the keys of `over` onto `base`, table by table (`SPEC §2`: a file
+/// is a partial scenario over its base).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+impl Scenario {
+    /// Parses scenario text laid over its base, then checks every field.
+    pub fn parse(text: &str, origin: &Origin) -> Result<Scenario, ScenarioError> {
+        let file = origin.label.clone();
+        // First pass on the file alone: syntax, types and unknown keys are
+        // reported with the line and column of *this* file.
+        let own: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError::Toml {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let mut merged = match own.base.as_deref() {
+            None | Some("default") => toml_table(&Scenario::default()),
+            Some(BLANK) => toml_table(&Scenario::blank()),
+            Some(name) => {
+                let base = presets::preset(name).ok_or_else(|| ScenarioError::UnknownBase {
+                    file: file.clone(),
+                    name: name.to_string(),
+                    known: format!("{BLANK}, {}", presets::names().join(", ")),
+                })?;
+                toml_table(&base)
+            }
+        };
+        merge(&mut merged, table);
+        merged.remove("base");
+        let mut s: Scenario =
+            merged
+                .try_into()
+                .map_err(|e: toml::de::Error| ScenarioError::Toml {
+                    file: file.clone(),
+                    message: e.to_string(),
+                })?;
+        // Files name paths relative to themselves.
+        for p in [
+            &mut s.terrain.dem,
+            &mut s.terrain.regions,
+            &mut s.terrain.obstacles,
+            &mut s.fis.dir,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if p.is_relative() {
+                *p = origin.dir.join(&*p);
+            }
+        }
+        s.check(&file)?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        let dir = path
+            .parent()
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+        Scenario::parse(&text, &Origin { label: file, dir })
+    }
+
+    /// A built-in scenario by name (`default`, `sim1`..`sim10`).
+    pub fn preset(name: &str) -> Result<Scenario, ScenarioError> {
+        presets::preset(name).ok_or_else(|| ScenarioError::UnknownPreset {
+            name: name.to_string(),
+            known: presets::names().join(", "),
+        })
+    }
+
+    /// The fully resolved scenario as TOML (`--print-scenario`). It names
+    /// `base = "blank"`, so it stands alone: parsing it gives this scenario.
+    pub fn to_toml(&self) -> String {
+        let standalone = Scenario {
+            base: Some(BLANK.to_string()),
+            ..self.clone()
+        };
+        toml::to_string(&standalone).expect("a scenario always serialises")
+    }
+
+    /// The default settings with no agents: the base of the presets and of
+    /// printed scenarios, which name all their agents.
+    pub fn blank() -> Scenario {
+        Scenario {
+            agents: Agents::default(),
+            ..Scenario::default()
+        }
+    }
+
+    /// The terrain seed actually used.
+    pub fn terrain_seed(&self) -> u64 {
+        self.terrain.seed.unwrap_or(self.seed)
+    }
+
+    pub fn obstacle_seed(&self) -> u64 {
+        self.terrain
+            .obstacle_seed
+            .unwrap_or_else(|| self.terrain_seed())
+    }
+
+    /// The agents that play in this scenario's mode, in role order.
+    /// Single modes: the rover (or, when none is given, the evader's spec
+    /// as a rover). Pursuit modes: evader, then pursuer.
+    pub fn game_agents(&self) -> Result<Vec<GameAgent>, (String, String)> {
+        let want: &[(AgentRole, Option<AgentSpec>)] = if self.mode.is_pursuit() {
+            &[
+                (AgentRole::Evader, self.agents.evader),
+                (AgentRole::Pursuer, self.agents.pursuer),
+            ]
+        } else {
+            &[(AgentRole::Rover, self.agents.rover.or(self.agents.evader))]
+        };
+        want.iter()
+            .map(|&(role, spec)| {
+                let field = format!("agents.{}", role.name());
+                let spec = spec.ok_or_else(|| {
+                    (
+                        field.clone(),
+                        format!(
+                            "mode `{}` needs this agent, and the scenario has none",
+                            self.mode.name()
+                        ),
+                    )
+                })?;
+                let start = spec
+                    .start
+                    .ok_or_else(|| (format!("{field}.start"), "missing".to_string()))?;
+                let destination = match (role, spec.destination) {
+                    (AgentRole::Pursuer, d) => d,
+                    (_, Some(d)) => Some(d),
+                    (_, None) => {
+                        return Err((format!("{field}.destination"), "missing".to_string()));
+                    }
+                };
+                Ok(GameAgent {
+                    role,
+                    armour: spec.armour,
+                    camouflage: spec.camouflage,
+                    start,
+                    destination,
+                })
+            })
+            .collect()
+    }
+
+    /// Range checks on every field that has a range (`SPEC §2`, `§8`).
+    /// Positions are checked against the terrain when it is built.
+    pub fn check(&self, file: &str) -> Result<(), ScenarioError> {
+        let bad = |field: &str, message: String| {
+            Err(ScenarioError::Invalid {
+                file: file.to_string(),
+                field: field.to_string(),
+                message,
+            })
+        };
+        let t = &self.terrain;
+        for (field, v) in [("terrain.width", t.width), ("terrain.height", t.height)] {
+            if !(3..=crate::terrain::MAX_SIDE).contains(&v) {
+                return bad(
+                    field,
+                    format!(
+                        "{v} is out of range, expected 3..={}",
+                        crate::terrain::MAX_SIDE
+                    ),
+                );
+            }
+        }
+        if self.max_ticks == 0 {
+            return bad("max_ticks", "must be at least 1".into());
+        }
+        if self.intel.evader_period == 0 {
+            return bad("intel.evader_period", "must be at least 1".into());
+        }
+        if self.intel.pursuer_period == 0 {
+            return bad("intel.pursuer_period", "must be at least 1".into());
+        }
+        if self.fis.points < 2 || self.fis.points > 100_000 {
+            return bad(
+                "fis.points",
+                format!("{} is out of range, expected 2..=100000", self.fis.points),
+            );
+        }
+        if t.crop_origin.is_some() && t.fit != crate::dem::Fit::Crop {
+            return bad(
+                "terrain.crop_origin",
+                "only applies with fit = \"crop\"".into(),
+            );
+        }
+        if t.dem.is_none() && (t.regions.is_some() || t.obstacles.is_some()) {
+            return bad(
+                if t.regions.is_some() {
+                    "terrain.regions"
+                } else {
+                    "terrain.obstacles"
+                },
+                "layers need a `terrain.dem` of the same shape".into(),
+            );
+        }
+        let g = &t.generator;
+        let ranges: [(&str, f64, f64, f64); 7] = [
+            ("terrain.generator.feature_size", g.feature_size, 2.0, 1e6),
+            ("terrain.generator.roughness", g.roughness, 0.0, 1.0),
+            (
+                "terrain.generator.no_go_fraction",
+                g.no_go_fraction,
+                0.0,
+                0.6,
+            ),
+            (
+                "terrain.generator.slow_go_fraction",
+                g.slow_go_fraction,
+                0.0,
+                0.9,
+            ),
+            ("terrain.generator.blob_size", g.blob_size, 2.0, 1e6),
+            (
+                "terrain.generator.obstacle_density",
+                g.obstacle_density,
+                0.0,
+                0.5,
+            ),
+            (
+                "terrain.generator.type1_fraction",
+                g.type1_fraction,
+                0.0,
+                1.0,
+            ),
+        ];
+        for (field, v, lo, hi) in ranges {
+            if !(lo..=hi).contains(&v) {
+                return bad(field, format!("{v} is out of range, expected {lo}..={hi}"));
+            }
+        }
+        if g.no_go_fraction + g.slow_go_fraction > 0.95 {
+            return bad(
+                "terrain.generator.slow_go_fraction",
+                format!(
+                    "no-go + slow-go = {} leaves no go cells, expected at most 0.95",
+                    g.no_go_fraction + g.slow_go_fraction
+                ),
+            );
+        }
+        if g.clear_radius > 50 {
+            return bad(
+                "terrain.generator.clear_radius",
+                format!("{} is out of range, expected 0..=50", g.clear_radius),
+            );
+        }
+        self.game_agents()
+            .map_err(|(field, message)| ScenarioError::Invalid {
+                file: file.to_string(),
+                field,
+                message,
+            })?;
+        for (role, spec) in [
+            ("rover", self.agents.rover),
+            ("evader", self.agents.evader),
+            ("pursuer", self.agents.pursuer),
+        ] {
+            let Some(spec) = spec else { continue };
+            for (what, c) in [("start", spec.start), ("destination", spec.destination)] {
+                if let Some(c) = c
+                    && (c.x < 0 || c.y < 0 || c.x as u32 >= t.width || c.y as u32 >= t.height)
+                {
+                    return bad(
+                        &format!("agents.{role}.{what}"),
+                        format!("{c} is off the {} x {} grid", t.width, t.height),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn toml_table(s: &Scenario) -> toml::Table {
+    toml::Table::try_from(s).expect("a scenario always serialises to a table")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(
+            text,
+            &Origin {
+                label: "test.toml".into(),
+                dir: PathBuf::from("/data"),
+            },
+        )
+    }
+
+    #[test]
+    fn empty_file_is_the_default_scenario() {
+        assert_eq!(parse("").unwrap(), Scenario::default());
+    }
+
+    #[test]
+    fn printed_scenario_parses_back_to_itself() {
+        for name in presets::names() {
+            let s = Scenario::preset(name).unwrap();
+            let back = parse(&s.to_toml()).unwrap();
+            assert_eq!(back, s, "{name}");
+        }
+    }
+
+    #[test]
+    fn file_keys_override_the_base_table_by_table() {
+        let s = parse("seed = 9\n[agents.evader]\ncamouflage = \"low\"\n").unwrap();
+        assert_eq!(s.seed, 9);
+        let e = s.agents.evader.unwrap();
+        assert_eq!(e.camouflage, Level::Low);
+        assert_eq!(
+            e.start,
+            Scenario::default().agents.evader.unwrap().start,
+            "kept from the base"
+        );
+    }
+
+    #[test]
+    fn base_preset_is_laid_under_the_file() {
+        let s = parse("base = \"sim5\"\nseed = 4\n").unwrap();
+        let sim5 = Scenario::preset("sim5").unwrap();
+        assert_eq!(s.mode, sim5.mode);
+        assert_eq!(s.agents, sim5.agents);
+        assert_eq!(s.seed, 4);
+    }
+
+    #[test]
+    fn unknown_keys_name_the_key_and_line() {
+        let e = parse("seed = 1\n[terrain]\nwidht = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("test.toml"), "{e}");
+        assert!(e.contains("widht"), "{e}");
+        assert!(e.contains("line 3"), "{e}");
+    }
+
+    #[test]
+    fn wrong_types_and_levels_are_rejected() {
+        let e = parse("seed = \"one\"\n").unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
+        let e = parse("[agents.evader]\narmour = \"huge\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("huge") && e.contains("line 2"), "{e}");
+        let e = parse("mode = \"chess\"\n").unwrap_err().to_string();
+        assert!(e.contains("chess"), "{e}");
+    }
+
+    #[test]
+    fn ranges_are_checked_with_field_names() {
+        let e = parse("[terrain]\nwidth = 1\n").unwrap_err().to_string();
+        assert!(e.contains("`terrain.width`: 1 is out of range"), "{e}");
+        let e = parse("[agents.evader]\nstart = [400, 2]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`agents.evader.start`: (400, 2) is off the 300 x 300 grid"),
+            "{e}"
+        );
+        let e = parse("[terrain.generator]\nobstacle_density = 0.9\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("obstacle_density"), "{e}");
+        let e = parse("[intel]\nevader_period = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("intel.evader_period"), "{e}");
+    }
+
+    #[test]
+    fn modes_need_their_agents() {
+        let e = parse("base = \"sim1\"\nmode = \"pe\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`agents.evader`: mode `pe` needs this agent"),
+            "{e}"
+        );
+        // A pursuit scenario can run as a single game: the evader becomes the rover.
+        let s = parse("mode = \"single\"\n").unwrap();
+        let a = s.game_agents().unwrap();
+        assert_eq!(a.len(), 1);
+        assert_eq!(a[0].role, AgentRole::Rover);
+        assert_eq!(Some(a[0].start), s.agents.evader.unwrap().start);
+    }
+
+    #[test]
+    fn relative_paths_follow_the_file() {
+        let s = parse("[terrain]\ndem = \"hills.asc\"\n").unwrap();
+        assert_eq!(s.terrain.dem.as_deref(), Some(Path::new("/data/hills.asc")));
+    }
+}
