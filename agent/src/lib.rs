@@ -8,4 +8,15 @@
 //! It must not see the whole grid, referee a game, or know about processes
 //! and transports.
 
+pub mod agent;
 pub mod fuzzy;
+pub mod maps;
+pub mod network;
+pub mod observation;
+pub mod perception;
+pub mod window;
+
+pub use agent::{Agent, AgentConfig, Memory, Snapshot};
+pub use network::{Network, NetworkError};
+pub use observation::{Decision, Intel, Observation, StepKind};
+pub use window::Window;

@@ -80,6 +80,7 @@ pub fn build_terrain(s: &Scenario, label: &str) -> Result<Terrain, ScenarioError
         }
     }
     if regions_generated {
+        dissolve_blobs_at(&mut regions, w, h, &agents, g.clear_radius);
         clear_around(
             &mut regions,
             w,
@@ -134,6 +135,48 @@ fn clear_around(layer: &mut [u8], w: u32, h: u32, agents: &[GameAgent], radius: 
         for y in (c.y - r).max(0)..=(c.y + r).min(h as i32 - 1) {
             for x in (c.x - r).max(0)..=(c.x + r).min(w as i32 - 1) {
                 layer[y as usize * w as usize + x as usize] = value;
+            }
+        }
+    }
+}
+
+/// Turns every generated no-go blob that reaches into the clear patch of a
+/// start or destination into go ground. Clearing the patch alone would leave
+/// a position that falls inside a blob walled in by the rest of it.
+fn dissolve_blobs_at(regions: &mut [u8], w: u32, h: u32, agents: &[GameAgent], radius: u32) {
+    let no_go = Region::NoGo.code();
+    let r = radius as i32;
+    let mut stack = Vec::new();
+    for c in agents
+        .iter()
+        .flat_map(|a| std::iter::once(a.start).chain(a.destination))
+    {
+        for y in (c.y - r).max(0)..=(c.y + r).min(h as i32 - 1) {
+            for x in (c.x - r).max(0)..=(c.x + r).min(w as i32 - 1) {
+                stack.push((x, y));
+            }
+        }
+        // Flood fill over no-go cells (8-connected, as the moves are).
+        while let Some((x, y)) = stack.pop() {
+            let i = y as usize * w as usize + x as usize;
+            if regions[i] != no_go {
+                continue;
+            }
+            regions[i] = Region::Go.code();
+            for (dx, dy) in [
+                (1, 0),
+                (1, 1),
+                (0, 1),
+                (-1, 1),
+                (-1, 0),
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+            ] {
+                let (nx, ny) = (x + dx, y + dy);
+                if nx >= 0 && ny >= 0 && (nx as u32) < w && (ny as u32) < h {
+                    stack.push((nx, ny));
+                }
             }
         }
     }

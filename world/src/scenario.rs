@@ -76,6 +76,42 @@ pub struct Scenario {
     pub agents: Agents,
     pub intel: Intel,
     pub fis: FisSettings,
+    pub decision: DecisionSettings,
+}
+
+/// Settings of the agents' decision (`SPEC §4.1`, `§6.5`, `§6.6`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DecisionSettings {
+    /// Metazone clutter is high when it holds more obstacles than this (`SPEC §4.1`).
+    pub clutter_threshold: u32,
+    /// A cell visited more than this many times is bad (`SPEC §6.5`, loops).
+    pub bad_visits: u32,
+    /// A cell visited more than this many times is no longer chosen at all,
+    /// so that an agent caught in a loop that wetting cannot see (a pocket
+    /// of fewer than `wetting_cells` free cells, all bad) backtracks
+    /// instead of stepping between the same cells for ever. Not in the
+    /// thesis; 0 turns it off.
+    pub loop_limit: u32,
+    /// Handle wetting (`SPEC §6.5`); the thesis runs simulation 4 with and without.
+    pub wetting: bool,
+    /// Wetting: more than this many distinct visited cells in the 9 x 9.
+    pub wetting_cells: u32,
+    /// Pace: a time-delay output at or above this adds a tick (`SPEC §6.6`).
+    pub high_delay: f64,
+}
+
+impl Default for DecisionSettings {
+    fn default() -> Self {
+        DecisionSettings {
+            clutter_threshold: 8,
+            bad_visits: 3,
+            loop_limit: 12,
+            wetting: true,
+            wetting_cells: 23,
+            high_delay: 6.5,
+        }
+    }
 }
 
 /// Where the terrain comes from and its grid (`SPEC §2`).
@@ -243,6 +279,7 @@ impl Default for Scenario {
             },
             intel: Intel::default(),
             fis: FisSettings::default(),
+            decision: DecisionSettings::default(),
         }
     }
 }
@@ -674,6 +711,25 @@ impl Scenario {
                     "no-go + slow-go = {} leaves no go cells, expected at most 0.95",
                     g.no_go_fraction + g.slow_go_fraction
                 ),
+            );
+        }
+        let d = &self.decision;
+        if d.clutter_threshold > 225 {
+            return bad(
+                "decision.clutter_threshold",
+                format!("{} is out of range, expected 0..=225", d.clutter_threshold),
+            );
+        }
+        if d.wetting_cells > 80 {
+            return bad(
+                "decision.wetting_cells",
+                format!("{} is out of range, expected 0..=80", d.wetting_cells),
+            );
+        }
+        if !(0.0..=10.0).contains(&d.high_delay) {
+            return bad(
+                "decision.high_delay",
+                format!("{} is out of range, expected 0..=10", d.high_delay),
             );
         }
         if g.clear_radius > 50 {

@@ -1,0 +1,726 @@
+//! One decision, the OODA step (`SPEC §6`): observe the metazone, orient
+//! with the percept inputs and the fuzzy network, decide on the mental maps
+//! in two passes (or the greedy step), act with one Moore move.
+//!
+//! [`Agent::decide`] is a pure function of the observation, the window,
+//! the agent's own memory and its random stream: the same inputs give the
+//! same move in any process.
+
+use crate::maps::{self, CELLS, Map, Maps, PursuerMix};
+use crate::network::Network;
+use crate::observation::{Decision, Intel, Observation, StepKind};
+use crate::perception::{Inputs, Metazone, Percept, octant_bearing};
+use crate::window::{PERCEPT_RADIUS, Window};
+use peg_world::rng::{Purpose, Role, Stream};
+use peg_world::scenario::{AgentRole, DecisionSettings, InputMode, ObstacleTypes, Scenario};
+use peg_world::{Cell, Level, Move, ObstacleType};
+use std::collections::{HashMap, HashSet};
+
+/// Ties in utility closer than this are broken by the role's rule (`SPEC §6.4`).
+const TIE: f64 = 1e-9;
+/// Scores of the greedy step (`SPEC §6.5`).
+const FORBIDDEN_SCORE: f64 = 500.0;
+const BAD_SCORE: f64 = 495.0;
+/// How far along its octant the pursuer aims when it does not sense the
+/// evader: beyond its metazone, so the aim is a direction, not a place.
+const OCTANT_AIM: f64 = 30.0;
+
+/// What an agent is: role, attributes and the settings it decides with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentConfig {
+    pub role: AgentRole,
+    pub armour: Level,
+    pub camouflage: Level,
+    pub obstacles: ObstacleTypes,
+    pub inputs: InputMode,
+    pub decision: DecisionSettings,
+    /// The game seed, for the agent's own random stream.
+    pub seed: u64,
+}
+
+impl AgentConfig {
+    /// The agent of `role` in a scenario's mode, if it plays.
+    pub fn from_scenario(s: &Scenario, role: AgentRole) -> Option<AgentConfig> {
+        let a = s.game_agents().ok()?.into_iter().find(|a| a.role == role)?;
+        Some(AgentConfig {
+            role,
+            armour: a.armour,
+            camouflage: a.camouflage,
+            obstacles: s.obstacles,
+            inputs: s.fis.inputs,
+            decision: s.decision,
+            seed: s.seed,
+        })
+    }
+
+    fn stream_role(&self) -> Role {
+        match self.role {
+            AgentRole::Rover => Role::Rover,
+            AgentRole::Evader => Role::Evader,
+            AgentRole::Pursuer => Role::Pursuer,
+        }
+    }
+}
+
+/// What the agent remembers of its own past (`SPEC §3`: its own memory).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Memory {
+    /// Arrivals per cell (`SPEC §6.5`, infinite loop).
+    pub visits: HashMap<Cell, u32>,
+    /// The path from the start to here, for backtracking; a step back to
+    /// the previous cell shortens it.
+    pub trail: Vec<Cell>,
+    /// Cells the agent marked no-go after wetting (`SPEC §6.5`).
+    pub own_no_go: HashSet<Cell>,
+    /// Backtracking out of the wetted window centred here.
+    pub unwet: Option<Cell>,
+    /// Where the agent was at its last decision.
+    pub last: Option<Cell>,
+}
+
+impl Memory {
+    /// Records the agent's arrival at `pos` (as the referee reports it).
+    fn arrive(&mut self, pos: Cell) {
+        if self.last == Some(pos) {
+            return;
+        }
+        *self.visits.entry(pos).or_insert(0) += 1;
+        let n = self.trail.len();
+        if n >= 2 && self.trail[n - 2] == pos {
+            self.trail.pop();
+        } else {
+            self.trail.push(pos);
+        }
+        self.last = Some(pos);
+    }
+
+    fn visits(&self, c: Cell) -> u32 {
+        self.visits.get(&c).copied().unwrap_or(0)
+    }
+
+    /// The cell one step back along the trail, if there is one.
+    fn back(&self) -> Option<Cell> {
+        let n = self.trail.len();
+        (n >= 2).then(|| self.trail[n - 2])
+    }
+}
+
+/// One pass's maps, for pictures (`--snapshot`).
+#[derive(Debug, Clone)]
+pub struct PassSnapshot {
+    pub maps: Maps,
+    pub fused: Map,
+    pub forbidden: [bool; CELLS],
+    pub target: Cell,
+}
+
+/// Everything one decision looked at, for debugging pictures.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub position: Cell,
+    pub metarule: Option<usize>,
+    pub pass1: Option<PassSnapshot>,
+    pub pass2: Option<PassSnapshot>,
+    pub temp_destination: Option<Cell>,
+    pub chosen: Option<Cell>,
+    pub kind: StepKind,
+}
+
+/// Per-obstacle outputs of the fired systems.
+#[derive(Debug, Clone, Copy)]
+struct ObstacleOut {
+    cell: Cell,
+    steer: Option<f64>,
+    separation: Option<f64>,
+    climb: Option<f64>,
+    delay: f64,
+}
+
+/// Reused buffers: the decision allocates nothing once they have grown.
+#[derive(Debug, Default)]
+struct Scratch {
+    obstacles: Vec<(Cell, ObstacleType)>,
+    outs: Vec<ObstacleOut>,
+    circles: Vec<((i32, i32), i32)>,
+    /// Absolute obstacle cells and radii of the last pass, for violations.
+    radii: Vec<(Cell, i32)>,
+}
+
+/// A cognitive agent: configuration, fuzzy network, memory and stream.
+#[derive(Debug)]
+pub struct Agent {
+    cfg: AgentConfig,
+    net: Network,
+    memory: Memory,
+    rng: Stream,
+    scratch: Scratch,
+    record: bool,
+    snapshot: Option<Snapshot>,
+}
+
+/// The target of one decision and how ties are broken (`SPEC §6.4`).
+#[derive(Debug, Clone, Copy)]
+struct Aim {
+    target: Cell,
+    /// The opponent's cell when sensed.
+    sensed: Option<Cell>,
+    opponent: Intel,
+}
+
+impl Agent {
+    pub fn new(cfg: AgentConfig, net: Network) -> Agent {
+        let rng = Stream::new(cfg.seed, cfg.stream_role(), Purpose::FisInputs);
+        Agent {
+            cfg,
+            net,
+            memory: Memory::default(),
+            rng,
+            scratch: Scratch::default(),
+            record: false,
+            snapshot: None,
+        }
+    }
+
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+
+    pub fn memory(&self) -> &Memory {
+        &self.memory
+    }
+
+    /// Keep a [`Snapshot`] of the next decisions (off by default: it copies maps).
+    pub fn set_recording(&mut self, on: bool) {
+        self.record = on;
+    }
+
+    /// The snapshot of the last decision, when recording.
+    pub fn snapshot(&self) -> Option<&Snapshot> {
+        self.snapshot.as_ref()
+    }
+
+    /// One OODA step (`SPEC §6`).
+    pub fn decide(&mut self, obs: &Observation, w: &Window<'_>) -> Decision {
+        let pos = obs.position;
+        self.memory.arrive(pos);
+        self.snapshot = None;
+        let aim = self.aim(obs);
+
+        // SPEC §6.5 wetting: leave a window that holds too much of our own path.
+        if let Some(d) = self.unwet(pos, obs.destination, w) {
+            return d;
+        }
+
+        let mut snap = self.record.then_some(Snapshot {
+            position: pos,
+            metarule: None,
+            pass1: None,
+            pass2: None,
+            temp_destination: None,
+            chosen: None,
+            kind: StepKind::Greedy,
+        });
+
+        self.scratch.obstacles.clear();
+        for c in w.cells(PERCEPT_RADIUS) {
+            if let Some(t) = w.obstacle(c) {
+                self.scratch.obstacles.push((c, t));
+            }
+        }
+        self.scratch.radii.clear();
+
+        let decision = if self.scratch.obstacles.is_empty() {
+            self.greedy(pos, aim, w, snap.as_mut())
+        } else {
+            self.fuzzy(pos, aim, obs, w, snap.as_mut())
+        };
+        if let Some(s) = snap.as_mut() {
+            s.kind = decision.kind;
+            s.temp_destination = decision.temp_destination;
+            s.chosen = decision.step.map(|m| pos.step(m));
+        }
+        self.snapshot = snap;
+        decision
+    }
+
+    /// The final target and the sensed opponent (`SPEC §6.4` pass 1).
+    fn aim(&self, obs: &Observation) -> Aim {
+        let pos = obs.position;
+        let sensed = match obs.opponent {
+            Intel::Sensed(c) => Some(c),
+            _ => None,
+        };
+        let target = match (self.cfg.role, obs.destination, obs.opponent) {
+            (AgentRole::Pursuer, _, Intel::Sensed(e)) => e,
+            (AgentRole::Pursuer, _, Intel::Octant { octant, .. }) => {
+                let a = octant_bearing(octant).to_radians();
+                Cell::new(
+                    pos.x + (OCTANT_AIM * a.cos()).round() as i32,
+                    pos.y + (OCTANT_AIM * a.sin()).round() as i32,
+                )
+            }
+            (_, Some(d), _) => d,
+            (_, None, _) => pos,
+        };
+        Aim {
+            target,
+            sensed,
+            opponent: obs.opponent,
+        }
+    }
+
+    /// Never chosen (`SPEC §6.2`): obstacle, no-go, off-grid, marked no-go
+    /// by the agent itself, or visited past the loop limit.
+    fn forbidden(&self, w: &Window<'_>, c: Cell) -> bool {
+        let limit = self.cfg.decision.loop_limit;
+        !w.is_enterable(c)
+            || self.memory.own_no_go.contains(&c)
+            || (limit > 0 && self.memory.visits(c) > limit)
+    }
+
+    fn bad(&self, c: Cell) -> bool {
+        self.memory.visits(c) > self.cfg.decision.bad_visits
+    }
+
+    /// Lower is better among cells of equal utility (`SPEC §6.4` ties).
+    fn tie_cost(&self, pos: Cell, c: Cell, aim: Aim) -> f64 {
+        match (self.cfg.role, aim.sensed) {
+            (AgentRole::Evader, Some(p)) => -c.distance(p),
+            (AgentRole::Pursuer, None) => {
+                // Nearest to the evader's direction.
+                let d = pos.bearing_to(c) - pos.bearing_to(aim.target);
+                peg_world::geometry::wrap_degrees(d).abs()
+            }
+            _ => c.distance(aim.target),
+        }
+    }
+
+    /// `SPEC §6.5` wetting. Returns the step back while escaping.
+    fn unwet(&mut self, pos: Cell, destination: Option<Cell>, w: &Window<'_>) -> Option<Decision> {
+        let d = self.cfg.decision;
+        if !d.wetting {
+            return None;
+        }
+        if self.memory.unwet.is_none() {
+            let visited = w
+                .cells(PERCEPT_RADIUS)
+                .filter(|c| self.memory.visits(*c) > 0)
+                .count();
+            if visited as u32 > d.wetting_cells {
+                self.memory.unwet = Some(pos);
+            }
+        }
+        let centre = self.memory.unwet?;
+        if pos.chebyshev(centre) > PERCEPT_RADIUS {
+            self.mark_no_go(centre, destination);
+            return None;
+        }
+        match self.memory.back().and_then(|b| pos.move_to(b)) {
+            Some(m) if w.is_enterable(pos.step(m)) => Some(Decision {
+                step: Some(m),
+                kind: StepKind::Unwet,
+                temp_destination: None,
+                violations: 0,
+                delay_high: false,
+            }),
+            _ => {
+                self.mark_no_go(centre, destination);
+                None
+            }
+        }
+    }
+
+    fn mark_no_go(&mut self, centre: Cell, destination: Option<Cell>) {
+        let r = PERCEPT_RADIUS;
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let c = Cell::new(centre.x + dx, centre.y + dy);
+                if Some(c) != destination {
+                    self.memory.own_no_go.insert(c);
+                }
+            }
+        }
+        self.memory.unwet = None;
+    }
+
+    /// A step back along the trail (`SPEC §6.4` 3), or no move at all.
+    fn backtrack(&self, pos: Cell, w: &Window<'_>, temp: Option<Cell>) -> Decision {
+        let step = self
+            .memory
+            .back()
+            .and_then(|b| pos.move_to(b))
+            .filter(|m| w.is_enterable(pos.step(*m)));
+        Decision {
+            step,
+            kind: StepKind::Backtrack,
+            temp_destination: temp,
+            violations: step.map_or(0, |m| self.violations(pos.step(m))),
+            delay_high: false,
+        }
+    }
+
+    /// `SPEC §6.6`: obstacles of the last pass whose radius contains `c`.
+    fn violations(&self, c: Cell) -> u32 {
+        self.scratch
+            .radii
+            .iter()
+            .filter(|(o, r)| o.chebyshev(c) <= *r)
+            .count() as u32
+    }
+
+    /// The pursuer mix and probability map of an evader with intel (`SPEC §6.3`).
+    fn probability(
+        &mut self,
+        pos: Cell,
+        target: Cell,
+        opponent: Intel,
+    ) -> (PursuerMix, Option<Map>) {
+        if self.cfg.role != AgentRole::Evader {
+            return (PursuerMix::None, None);
+        }
+        let mode = self.cfg.inputs;
+        let mut inputs = Inputs {
+            mode,
+            rng: &mut self.rng,
+        };
+        let (mix, steer) = match opponent {
+            Intel::None => return (PursuerMix::None, None),
+            Intel::Sensed(p) => {
+                let x = [inputs.direction(pos.bearing_to(p))];
+                let mut out = [0.0];
+                let r = self.net.system(5).evaluate(&x, &mut out);
+                (PursuerMix::Inside, r.fired(0).then_some(out[0]))
+            }
+            Intel::Octant { octant, .. } => {
+                let x = [
+                    inputs.octant(octant),
+                    inputs.direction(pos.bearing_to(target)),
+                    inputs.attribute(self.cfg.camouflage),
+                ];
+                let mut out = [0.0];
+                let r = self.net.system(4).evaluate(&x, &mut out);
+                (PursuerMix::Outside, r.fired(0).then_some(out[0]))
+            }
+        };
+        match steer {
+            Some(phi) => {
+                let mut m = [0.0; CELLS];
+                maps::add_direction(&mut m, phi);
+                (mix, Some(m))
+            }
+            None => (PursuerMix::None, None),
+        }
+    }
+
+    /// The greedy step with no obstacle in the 9 x 9 (`SPEC §6.5`).
+    fn greedy(
+        &mut self,
+        pos: Cell,
+        aim: Aim,
+        w: &Window<'_>,
+        snap: Option<&mut Snapshot>,
+    ) -> Decision {
+        let (mix, prob) = self.probability(pos, aim.target, aim.opponent);
+        let fused = prob.map(|p| {
+            let mut d = [0.0; CELLS];
+            maps::add_direction(&mut d, pos.bearing_to(aim.target));
+            Maps {
+                direction: Some(d),
+                probability: Some(p),
+                ..Maps::default()
+            }
+            .fuse(mix)
+        });
+        if let (Some(s), Some(f)) = (snap, fused) {
+            s.pass2 = Some(PassSnapshot {
+                maps: Maps::default(),
+                fused: f,
+                forbidden: self.forbidden_mask(pos, w),
+                target: aim.target,
+            });
+        }
+        let mut best: Option<(f64, f64, Move)> = None;
+        for m in Move::ALL {
+            let n = pos.step(m);
+            let score = if self.forbidden(w, n) {
+                FORBIDDEN_SCORE
+            } else if self.bad(n) {
+                BAD_SCORE
+            } else {
+                match &fused {
+                    Some(f) => 1.0 - f[maps::index_of(pos, n).expect("neighbour")],
+                    None => n.distance(aim.target),
+                }
+            };
+            let tie = self.tie_cost(pos, n, aim);
+            let better = match best {
+                None => true,
+                Some((s, t, _)) => score < s - TIE || (score <= s + TIE && tie < t - TIE),
+            };
+            if better {
+                best = Some((score, tie, m));
+            }
+        }
+        match best {
+            Some((s, _, m)) if s < BAD_SCORE => Decision {
+                step: Some(m),
+                kind: StepKind::Greedy,
+                temp_destination: None,
+                violations: 0,
+                delay_high: false,
+            },
+            _ => self.backtrack(pos, w, None),
+        }
+    }
+
+    fn forbidden_mask(&self, pos: Cell, w: &Window<'_>) -> [bool; CELLS] {
+        let mut f = [false; CELLS];
+        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
+            f[i] = c == pos || self.forbidden(w, c);
+        }
+        f
+    }
+
+    /// The two passes with obstacles in the 9 x 9 (`SPEC §6.4`).
+    fn fuzzy(
+        &mut self,
+        pos: Cell,
+        aim: Aim,
+        obs: &Observation,
+        w: &Window<'_>,
+        mut snap: Option<&mut Snapshot>,
+    ) -> Decision {
+        let meta = Metazone::observe(w, self.cfg.decision.clutter_threshold);
+        let (rule, fire) = meta.metarule();
+        let percept = Percept::observe(w);
+        let forbidden = self.forbidden_mask(pos, w);
+        let mut heights = [0f32; CELLS];
+        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
+            heights[i] = w.height(c);
+        }
+        if let Some(s) = snap.as_deref_mut() {
+            s.metarule = Some(rule);
+        }
+
+        // Pass 1: the best cell of the 9 x 9 becomes the temporary destination.
+        let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, fire, percept, &heights, w);
+        let fused1 = maps1.fuse(mix1);
+        let mut temp: Option<(f64, f64, Cell)> = None;
+        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
+            if forbidden[i] {
+                continue;
+            }
+            let (u, t) = (fused1[i], self.tie_cost(pos, c, aim));
+            if temp.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
+                temp = Some((u, t, c));
+            }
+        }
+        if let Some(s) = snap.as_deref_mut() {
+            s.pass1 = Some(PassSnapshot {
+                maps: maps1,
+                fused: fused1,
+                forbidden,
+                target: aim.target,
+            });
+        }
+        let Some((_, _, temp)) = temp else {
+            return self.backtrack(pos, w, None);
+        };
+
+        // Pass 2: the same with the temporary destination as target, on the 3 x 3.
+        let aim2 = Aim {
+            target: temp,
+            ..aim
+        };
+        let (maps2, mix2) = self.pass(pos, temp, obs.opponent, fire, percept, &heights, w);
+        let fused2 = maps2.fuse(mix2);
+        let delay = self
+            .scratch
+            .outs
+            .iter()
+            .map(|o| o.delay)
+            .fold(0.0f64, f64::max);
+        if let Some(s) = snap {
+            s.pass2 = Some(PassSnapshot {
+                maps: maps2,
+                fused: fused2,
+                forbidden,
+                target: temp,
+            });
+        }
+        let candidates = Move::ALL.map(|m| pos.step(m));
+        let open = |c: &Cell| !self.forbidden(w, *c);
+        let all_bad = candidates.iter().filter(|c| open(c)).all(|c| self.bad(*c));
+        let mut best: Option<(f64, f64, Move)> = None;
+        for m in Move::ALL {
+            let c = pos.step(m);
+            if !open(&c) || (self.bad(c) && !all_bad) {
+                continue;
+            }
+            let i = maps::index_of(pos, c).expect("neighbour");
+            let (u, t) = (fused2[i], self.tie_cost(pos, c, aim2));
+            if best.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
+                best = Some((u, t, m));
+            }
+        }
+        match best {
+            Some((_, _, m)) => Decision {
+                step: Some(m),
+                kind: StepKind::Fuzzy,
+                temp_destination: Some(temp),
+                violations: self.violations(pos.step(m)),
+                delay_high: delay >= self.cfg.decision.high_delay,
+            },
+            None => self.backtrack(pos, w, Some(temp)),
+        }
+    }
+
+    /// Fires the systems of the metarule for every obstacle of the 9 x 9
+    /// towards `target` and builds the maps of one pass (`SPEC §4.2`,
+    /// `§6.1`, `§6.2`). Leaves the per-obstacle outputs and separation radii
+    /// in the scratch buffers.
+    #[allow(clippy::too_many_arguments)]
+    fn pass(
+        &mut self,
+        pos: Cell,
+        target: Cell,
+        opponent: Intel,
+        fire: [bool; 3],
+        percept: Percept,
+        heights: &[f32; CELLS],
+        w: &Window<'_>,
+    ) -> (Maps, PursuerMix) {
+        let cfg = &self.cfg;
+        let target_bearing = pos.bearing_to(target);
+        let h_agent = w.height(pos);
+        self.scratch.outs.clear();
+        let mut inputs = Inputs {
+            mode: cfg.inputs,
+            rng: &mut self.rng,
+        };
+        for &(cell, kind) in &self.scratch.obstacles {
+            let attrs = match kind {
+                ObstacleType::Type1 => cfg.obstacles.type1,
+                ObstacleType::Type2 => cfg.obstacles.type2,
+            };
+            let dist = pos.distance(cell);
+            let mut o = ObstacleOut {
+                cell,
+                steer: None,
+                separation: None,
+                climb: None,
+                delay: 0.0,
+            };
+            let (mut steers, mut seps) = ([0.0f64; 2], [0.0f64; 2]);
+            let (mut ns, mut nsep) = (0, 0);
+            if fire[0] {
+                let x = [
+                    inputs.attribute(cfg.camouflage),
+                    inputs.altitude(h_agent, w.height(cell)),
+                    inputs.trafficability(percept.traffic),
+                    inputs.direction(target_bearing),
+                ];
+                let mut y = [0.0; 3];
+                let r = self.net.system(1).evaluate(&x, &mut y);
+                if r.fired(0) {
+                    o.climb = Some(y[0]);
+                }
+                if r.fired(1) {
+                    o.delay = o.delay.max(y[1]);
+                }
+                if r.fired(2) {
+                    steers[ns] = y[2];
+                    ns += 1;
+                }
+            }
+            if fire[1] {
+                let x = [
+                    inputs.attribute(cfg.armour),
+                    dist,
+                    inputs.attribute(attrs.penetrability),
+                    inputs.attribute(attrs.lethality),
+                ];
+                let mut y = [0.0; 3];
+                let r = self.net.system(2).evaluate(&x, &mut y);
+                if r.fired(0) {
+                    seps[nsep] = y[0];
+                    nsep += 1;
+                }
+                if r.fired(1) {
+                    o.delay = o.delay.max(y[1]);
+                }
+            }
+            if fire[2] {
+                let x = [
+                    pos.bearing_to(cell),
+                    dist,
+                    inputs.clutter(percept.clutter),
+                    inputs.direction(target_bearing),
+                ];
+                let mut y = [0.0; 3];
+                let r = self.net.system(3).evaluate(&x, &mut y);
+                if r.fired(0) {
+                    seps[nsep] = y[0];
+                    nsep += 1;
+                }
+                if r.fired(2) {
+                    steers[ns] = y[2];
+                    ns += 1;
+                }
+            }
+            // SPEC §6.1: two systems giving the same output are averaged,
+            // angles on the circle.
+            o.steer = match ns {
+                0 => None,
+                1 => Some(steers[0]),
+                _ => Some(circular_mean(steers[0], steers[1])),
+            };
+            o.separation = (nsep > 0).then(|| seps[..nsep].iter().sum::<f64>() / nsep as f64);
+            self.scratch.outs.push(o);
+        }
+
+        let mut result = Maps::default();
+        let (mut dir, mut nd) = ([0.0; CELLS], 0);
+        let (mut climb, mut nc) = ([0.0; CELLS], 0);
+        self.scratch.circles.clear();
+        self.scratch.radii.clear();
+        for o in &self.scratch.outs {
+            if let Some(phi) = o.steer {
+                maps::add_direction(&mut dir, phi);
+                nd += 1;
+            }
+            if let Some(s) = o.separation {
+                let r = maps::separation_radius(s);
+                self.scratch
+                    .circles
+                    .push(((o.cell.x - pos.x, o.cell.y - pos.y), r));
+                self.scratch.radii.push((o.cell, r));
+            }
+            if let Some(cl) = o.climb {
+                maps::add_climb(&mut climb, heights, w.height(o.cell), cl);
+                nc += 1;
+            }
+        }
+        if nd > 0 {
+            maps::scale(&mut dir, nd);
+            result.direction = Some(dir);
+        }
+        if !self.scratch.circles.is_empty() {
+            result.separation = Some(maps::separation(&self.scratch.circles));
+        }
+        if nc > 0 {
+            maps::scale(&mut climb, nc);
+            result.climb = Some(climb);
+        }
+        let (mix, prob) = self.probability(pos, target, opponent);
+        result.probability = prob;
+        (result, mix)
+    }
+}
+
+/// Mean of two angles on the circle, in degrees (`SPEC §6.1`).
+pub fn circular_mean(a: f64, b: f64) -> f64 {
+    let (sa, ca) = a.to_radians().sin_cos();
+    let (sb, cb) = b.to_radians().sin_cos();
+    peg_world::geometry::bearing(ca + cb, sa + sb)
+}

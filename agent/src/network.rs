@@ -1,0 +1,184 @@
+//! The network of the five fuzzy systems (`SPEC §5`, `§6.1`): loaded from
+//! the shipped `.fis` files or a user's folder, compiled once, with the
+//! goal-steer outputs defuzzified on the circle.
+
+use crate::fuzzy::{EvalOptions, Evaluator, Fis, FisError, NoFire, Sampling, systems};
+use peg_world::scenario::{FisSettings, Grid};
+use std::path::{Path, PathBuf};
+
+/// Input and output names each system must have, in order (`SPEC §5.3`).
+const SHAPES: [(&[&str], &[&str]); 5] = [
+    (
+        &[
+            "camouflage",
+            "obstacle_altitude",
+            "trafficability",
+            "target_direction",
+        ],
+        &["climb", "time_delay_region", "goal_steer"],
+    ),
+    (
+        &["armour", "obstacle_distance", "penetrability", "lethality"],
+        &["separation", "time_delay_obstacle", "probability_trap"],
+    ),
+    (
+        &[
+            "obstacle_direction",
+            "obstacle_distance",
+            "clutter",
+            "target_direction",
+        ],
+        &["separation", "probability_trap", "goal_steer"],
+    ),
+    (
+        &["pursuer_direction", "target_direction", "camouflage"],
+        &["goal_steer"],
+    ),
+    (&["pursuer_direction"], &["goal_steer"]),
+];
+
+/// Why the fuzzy systems could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum NetworkError {
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {source}")]
+    Fis {
+        file: String,
+        #[source]
+        source: FisError,
+    },
+    #[error("{file}: expected {what} {expected:?}, found {found:?}")]
+    Shape {
+        file: String,
+        what: &'static str,
+        expected: Vec<String>,
+        found: Vec<String>,
+    },
+}
+
+/// The five compiled systems, `fis[0]` = FIS1.
+pub struct Network {
+    fis: [Evaluator; 5],
+}
+
+impl std::fmt::Debug for Network {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list()
+            .entries(self.fis.iter().map(|e| e.fis().name.as_str()))
+            .finish()
+    }
+}
+
+impl Network {
+    /// The built-in systems with the sampling of `settings`, or the files
+    /// `fis1.fis`..`fis5.fis` of `settings.dir` when it is set.
+    pub fn load(settings: &FisSettings) -> Result<Network, NetworkError> {
+        let sampling = match (settings.grid, settings.points) {
+            (Grid::Matlab, 101) => Sampling::Matlab101,
+            (Grid::Matlab, n) => Sampling::Matlab(n as usize),
+            (Grid::Midpoint, n) => Sampling::Midpoint(n as usize),
+        };
+        let mut out = Vec::with_capacity(5);
+        for (i, (inputs, outputs)) in SHAPES.iter().enumerate() {
+            let n = i + 1;
+            let (fis, file) = match &settings.dir {
+                Some(dir) => {
+                    let path: PathBuf = dir.join(format!("fis{n}.fis"));
+                    (read(&path)?, path.display().to_string())
+                }
+                None => (systems::shipped(n), format!("built-in fis{n}.fis")),
+            };
+            check_shape(&fis, &file, inputs, outputs)?;
+            let mut opts = EvalOptions {
+                sampling,
+                no_fire: NoFire::Midpoint,
+                ..EvalOptions::matlab()
+            };
+            if let Some(steer) = systems::goal_steer_output(&fis) {
+                opts = opts.with_circular(steer);
+            }
+            out.push(
+                Evaluator::new(&fis, opts).map_err(|source| NetworkError::Fis { file, source })?,
+            );
+        }
+        let Ok(fis) = <[Evaluator; 5]>::try_from(out) else {
+            unreachable!("five shapes give five systems")
+        };
+        Ok(Network { fis })
+    }
+
+    /// System `n` (1..=5).
+    pub fn system(&self, n: usize) -> &Evaluator {
+        &self.fis[n - 1]
+    }
+}
+
+fn read(path: &Path) -> Result<Fis, NetworkError> {
+    let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| NetworkError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    crate::fuzzy::parse_fis_bytes(&bytes).map_err(|source| NetworkError::Fis { file, source })
+}
+
+fn check_shape(
+    fis: &Fis,
+    file: &str,
+    inputs: &[&str],
+    outputs: &[&str],
+) -> Result<(), NetworkError> {
+    let names = |v: &[crate::fuzzy::Variable]| v.iter().map(|x| x.name.clone()).collect::<Vec<_>>();
+    let want = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    if names(&fis.inputs) != want(inputs) {
+        return Err(NetworkError::Shape {
+            file: file.into(),
+            what: "inputs",
+            expected: want(inputs),
+            found: names(&fis.inputs),
+        });
+    }
+    if names(&fis.outputs) != want(outputs) {
+        return Err(NetworkError::Shape {
+            file: file.into(),
+            what: "outputs",
+            expected: want(outputs),
+            found: names(&fis.outputs),
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_systems_have_the_expected_shapes() {
+        let n = Network::load(&FisSettings::default()).unwrap();
+        assert_eq!(n.system(3).fis().rules.len(), 2601);
+    }
+
+    #[test]
+    fn a_user_folder_with_a_wrong_system_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        for i in 1..=5 {
+            let text = systems::shipped_text(if i == 2 { 1 } else { i });
+            std::fs::write(dir.path().join(format!("fis{i}.fis")), text).unwrap();
+        }
+        let s = FisSettings {
+            dir: Some(dir.path().to_path_buf()),
+            ..FisSettings::default()
+        };
+        let e = Network::load(&s).unwrap_err().to_string();
+        assert!(
+            e.contains("fis2.fis") && e.contains("expected inputs"),
+            "{e}"
+        );
+    }
+}
