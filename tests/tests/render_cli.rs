@@ -185,3 +185,41 @@ fn unreachable_destination_is_named() {
     let o = peg(&["render", "cut.toml", "--out", "out"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// The GeoTIFF DEM of Luxembourg that Debian's r-cran-terra ships (a real
+/// DEM as a user would bring it; `.ci/run` installs the package).
+pub const ELEV_TIF: &str = "/usr/lib/R/site-library/terra/ex/elev.tif";
+
+#[test]
+fn a_real_dem_renders_as_a_playable_terrain() {
+    assert!(
+        Path::new(ELEV_TIF).exists(),
+        "{ELEV_TIF} missing: apt-get install r-cran-terra"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("lux.toml"),
+        format!(
+            "base = \"blank\"\nname = \"luxembourg\"\nmode = \"single\"\n[terrain]\ndem = \"{ELEV_TIF}\"\n\
+             [agents.rover]\nstart = [150, 60]\ndestination = [120, 250]\n"
+        ),
+    )
+    .unwrap();
+    let o = peg(&["render", "lux.toml", "--out", "out"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(dir.path().join("out/terrain.png"))
+        .unwrap()
+        .to_rgb8();
+    assert!(img.width() > 900);
+    let out = stdout(&o);
+    // The file's no-data margin around the country becomes no-go.
+    assert!(out.contains("% no-go"), "{out}");
+    // The same DEM with the default positions falls outside the country.
+    let o = peg(&["render", "--dem", ELEV_TIF, "--out", "bad"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("agents.evader.start") && stderr(&o).contains("no-go"),
+        "{}",
+        stderr(&o)
+    );
+}

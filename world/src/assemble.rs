@@ -27,21 +27,27 @@ pub fn build_terrain(s: &Scenario, label: &str) -> Result<Terrain, ScenarioError
         })?;
     let dem_err = |e: dem::DemError| terr(e.to_string());
 
-    let (heights, nodata) = match &s.terrain.dem {
+    // The DEM raster as read is kept so that layers can be checked to
+    // have its shape before both are fitted to the grid.
+    let (heights, nodata, dem_raster) = match &s.terrain.dem {
         Some(path) => {
+            let name = path.display().to_string();
             let raster = dem::read_raster(path).map_err(dem_err)?;
             let fitted = dem::fit_heights(&raster, w, h, s.terrain.fit, s.terrain.crop_origin)
-                .map_err(dem_err)?;
-            let (heights, nodata) = dem::normalise(&fitted).map_err(dem_err)?;
-            (heights, Some(nodata))
+                .map_err(|e| dem_err(e.in_file(&name)))?;
+            let (heights, nodata) =
+                dem::normalise(&fitted).map_err(|e| dem_err(e.in_file(&name)))?;
+            (heights, Some(nodata), Some(raster))
         }
-        None => (generate::heights(w, h, g, s.terrain_seed()), None),
+        None => (generate::heights(w, h, g, s.terrain_seed()), None, None),
     };
 
     let layer = |path: &std::path::Path| -> Result<Vec<f32>, ScenarioError> {
-        let r = dem::read_raster(path).map_err(dem_err)?;
+        let dem = dem_raster
+            .as_ref()
+            .expect("scenario check: layers need a DEM");
         Ok(
-            dem::fit_layer(&r, w, h, s.terrain.fit, s.terrain.crop_origin)
+            dem::load_layer(path, dem, w, h, s.terrain.fit, s.terrain.crop_origin)
                 .map_err(dem_err)?
                 .data,
         )
@@ -71,14 +77,6 @@ pub fn build_terrain(s: &Scenario, label: &str) -> Result<Terrain, ScenarioError
         }
         None => (generate::regions(w, h, g, s.terrain_seed()), true),
     };
-    // Cells the DEM has no data for are unknown ground: no-go.
-    if let Some(mask) = &nodata {
-        for (r, &missing) in regions.iter_mut().zip(mask) {
-            if missing {
-                *r = Region::NoGo.code();
-            }
-        }
-    }
     if regions_generated {
         dissolve_blobs_at(&mut regions, w, h, &agents, g.clear_radius);
         clear_around(
@@ -89,6 +87,15 @@ pub fn build_terrain(s: &Scenario, label: &str) -> Result<Terrain, ScenarioError
             g.clear_radius,
             Region::Go.code(),
         );
+    }
+    // Cells the DEM has no data for are unknown ground: no-go, applied after
+    // the clearing so that no start patch turns missing data into ground.
+    if let Some(mask) = &nodata {
+        for (r, &missing) in regions.iter_mut().zip(mask) {
+            if missing {
+                *r = Region::NoGo.code();
+            }
+        }
     }
 
     let obstacles = match &s.terrain.obstacles {

@@ -1,0 +1,179 @@
+//! Real DEMs, as a user would bring them (`SPEC §2`, imported terrain), from
+//! Debian packages that CI installs (the files are not committed):
+//!
+//! - `r-cran-terra`: `ex/elev.tif`, the elevation of Luxembourg (95 x 90
+//!   cells of 30 arc-seconds, top-left corner at 5.74 E, 50.19 N), a real
+//!   GDAL-written GeoTIFF: 16-bit signed samples, LZW, `GDAL_NODATA =
+//!   -32768` outside the border.
+//! - `python-matplotlib-data`: `sample_data/jacksboro_fault_dem.npz`, a DEM
+//!   around Jacksboro, Tennessee (403 x 344 cells of 3 arc-seconds, 16-bit). It is a
+//!   NumPy archive, so the test converts it to an ESRI ASCII grid with
+//!   Python's standard library, as a user would with `gdal_translate`.
+//!
+//! These tests fail (they do not skip) when a file is missing, naming the
+//! package to install. `PEG_DEM_ELEV_TIF` and `PEG_DEM_JACKSBORO_NPZ`
+//! point them at copies elsewhere.
+
+use peg_world::Terrain;
+use peg_world::dem::{Fit, fit_heights, load_heights, normalise, read_raster};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn real_file(var: &str, default: &str, package: &str) -> PathBuf {
+    let path = PathBuf::from(std::env::var_os(var).unwrap_or_else(|| default.into()));
+    assert!(
+        path.is_file(),
+        "real DEM {} is missing: install it with `apt-get install -y --no-install-recommends {package}` \
+         (or set {var} to a copy of the file)",
+        path.display()
+    );
+    path
+}
+
+/// Builds a game terrain the way a scenario would: heights from the DEM,
+/// no-data cells no-go, no obstacles. `Terrain::from_layers` checks every value.
+fn terrain(width: u32, height: u32, heights: Vec<f32>, nodata: &[bool]) -> Terrain {
+    let regions = nodata.iter().map(|&m| if m { 8 } else { 0 }).collect();
+    let n = heights.len();
+    Terrain::from_layers(width, height, heights, regions, vec![0; n]).unwrap()
+}
+
+#[test]
+fn terra_elev_tif_luxembourg() {
+    let path = real_file(
+        "PEG_DEM_ELEV_TIF",
+        "/usr/lib/R/site-library/terra/ex/elev.tif",
+        "r-cran-terra",
+    );
+    let r = read_raster(&path).unwrap();
+    assert_eq!((r.width, r.height), (95, 90));
+    // GDAL's own statistics, stored in the file's GDAL_METADATA tag.
+    let valid: Vec<f32> = r.data.iter().copied().filter(|v| !v.is_nan()).collect();
+    assert_eq!(valid.iter().copied().fold(f32::INFINITY, f32::min), 141.0);
+    assert_eq!(
+        valid.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+        547.0
+    );
+    assert!(r.nodata_count() > 3000, "outside the border is GDAL_NODATA");
+    // Orientation: Luxembourg narrows to its northern tip and its north (the
+    // Oesling, part of the Ardennes) is higher than the Moselle valley in the
+    // south-east. With row 0 = south, both show in the right rows.
+    let w = r.width as usize;
+    let band = |rows: std::ops::Range<usize>| {
+        let v: Vec<f32> = rows
+            .flat_map(|y| r.data[y * w..(y + 1) * w].to_vec())
+            .filter(|v| !v.is_nan())
+            .collect();
+        (v.len(), v.iter().sum::<f32>() / v.len() as f32)
+    };
+    let (south_cells, south_mean) = band(0..20);
+    let (north_cells, north_mean) = band(70..90);
+    assert!(
+        north_cells < south_cells,
+        "north {north_cells} cells, south {south_cells}"
+    );
+    assert!(
+        north_mean > south_mean + 50.0,
+        "north {north_mean} m, south {south_mean} m"
+    );
+
+    // Too small to crop 300 x 300 from: resample it to the default grid.
+    let (heights, nodata) = load_heights(&path, 300, 300, Fit::Resample, None).unwrap();
+    assert!(heights.iter().all(|h| (0.0..=1.0).contains(h)));
+    let t = terrain(300, 300, heights, &nodata);
+    let census = t.view().census();
+    assert!(census.no_go > 10_000 && census.go > 40_000, "{census:?}");
+    let e = load_heights(&path, 300, 300, Fit::Crop, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("crop window of 300 x 300 cells at (0, 0) does not fit in the 95 x 90 raster"),
+        "{e}"
+    );
+}
+
+/// Converts matplotlib's `.npz` DEM to an ESRI ASCII grid, as a user would
+/// with `gdal_translate -of AAIGrid`; standard-library Python only.
+const NPZ_TO_ASC: &str = r#"
+import ast, sys, zipfile, array
+src, dst = sys.argv[1], sys.argv[2]
+z = zipfile.ZipFile(src)
+def load(name):
+    raw = z.read(name)
+    assert raw[:6] == b"\x93NUMPY", name
+    n = int.from_bytes(raw[8:10], "little")
+    header = ast.literal_eval(raw[10:10 + n].decode("latin1"))
+    return header, raw[10 + n:]
+hdr, body = load("elevation.npy")
+assert hdr["descr"] == "<i2" and not hdr["fortran_order"], hdr
+rows, cols = hdr["shape"]
+values = array.array("h")
+values.frombytes(body)
+assert sys.byteorder == "little" and len(values) == rows * cols
+def scalar(name):
+    h, b = load(name + ".npy")
+    return array.array("d", b)[0]
+with open(dst, "w") as f:
+    f.write("ncols %d\nnrows %d\nxllcorner %r\nyllcorner %r\ncellsize %r\n"
+            % (cols, rows, scalar("xmin"), scalar("ymin"), scalar("dx")))
+    for r in range(rows):
+        f.write(" ".join(map(str, values[r * cols:(r + 1) * cols])) + "\n")
+"#;
+
+#[test]
+fn matplotlib_jacksboro_dem_cropped_to_300_x_300() {
+    let npz = real_file(
+        "PEG_DEM_JACKSBORO_NPZ",
+        "/usr/share/matplotlib/mpl-data/sample_data/jacksboro_fault_dem.npz",
+        "python-matplotlib-data",
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let asc = dir.path().join("jacksboro.asc");
+    let out = Command::new("python3")
+        .args(["-c", NPZ_TO_ASC])
+        .arg(&npz)
+        .arg(&asc)
+        .output()
+        .expect("python3 is needed to convert the .npz DEM (standard library only)");
+    assert!(
+        out.status.success(),
+        "conversion failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let r = read_raster(&asc).unwrap();
+    assert_eq!((r.width, r.height), (403, 344));
+    assert_eq!(r.nodata_count(), 0);
+    // A real landscape: a few hundred metres of relief, not noise.
+    let (lo, hi) = r
+        .data
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    assert!(hi - lo > 200.0 && lo > 0.0, "{lo}..{hi}");
+
+    for (fit, origin) in [
+        (Fit::Crop, None),
+        (Fit::Crop, Some([103, 44])),
+        (Fit::Resample, None),
+    ] {
+        let f = fit_heights(&r, 300, 300, fit, origin).unwrap();
+        let (heights, nodata) = normalise(&f).unwrap();
+        assert!(heights.contains(&0.0) && heights.contains(&1.0));
+        // Neighbouring cells of a real DEM are close: the surface is smooth
+        // at the cell scale, unlike a mis-read (e.g. transposed) raster.
+        let rough = heights
+            .windows(2)
+            .enumerate()
+            .filter(|(i, _)| (i + 1) % 300 != 0);
+        let mean_step = rough.map(|(_, p)| (p[1] - p[0]).abs()).sum::<f32>() / (299.0 * 300.0);
+        assert!(mean_step < 0.05, "{fit:?}: mean step {mean_step}");
+        let t = terrain(300, 300, heights, &nodata);
+        assert_eq!(t.view().census().go, 90_000);
+    }
+    // The centred crop is the file's cells, unchanged in order.
+    let c = fit_heights(&r, 300, 300, Fit::Crop, None).unwrap();
+    assert_eq!(c.get(0, 0), r.get(51, 22));
+    assert_eq!(c.get(299, 299), r.get(350, 321));
+}
