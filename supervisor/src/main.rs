@@ -18,7 +18,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run one game (for now: resolve and check the scenario).
+    /// Run one game (modes single and pe, in this process) and print its result.
     Run(run_cmd::RunArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
     Render(render_cmd::RenderArgs),
@@ -27,6 +27,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Die quietly when a reader of our stdout goes away (`peg ... | head`),
+    // as Unix tools do, instead of panicking inside println!.
+    #[cfg(unix)]
+    // SAFETY: called first thing, before any thread exists; SIG_DFL is a
+    // valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)

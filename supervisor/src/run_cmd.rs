@@ -1,9 +1,23 @@
-//! `peg run`: one game (CONTRACT).
+//! `peg run`: one game (CONTRACT, "Commands").
+//!
+//! Modes `single` and `pe` play in this process (`--in-process` is the
+//! default until the multi-process layout lands; the flag is accepted).
+//! Learning modes are refused until the learner exists. Everything the
+//! game needs is built and checked before the first tick, so bad input
+//! exits 2 with no output files; `--out` files are encoded in memory and
+//! written together after the game.
 
+use crate::output::write_all_atomically;
 use crate::scenario_args::ScenarioArgs;
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
+use peg_supervisor::game::{self, GameOptions, GameReport};
+use peg_supervisor::result::GameResult;
+use peg_viz::Marker;
 use peg_world::Mode;
+use std::fmt::Write as _;
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -12,20 +26,183 @@ pub struct RunArgs {
     /// Game mode: single, single-learn, pe or pe-learn (overrides the scenario's).
     #[arg(long, value_name = "MODE")]
     pub mode: Option<Mode>,
+    /// Run every agent inside this process (the only layout for now, so the default).
+    #[arg(long)]
+    pub in_process: bool,
+    /// Folder for result.json, replay.jsonl and map.png.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the result object as JSON instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Learners' value files (learning modes; not available yet).
+    #[arg(long, value_name = "DIR")]
+    pub values: Option<PathBuf>,
+    /// Sleep this long between ticks, for watching a game.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub turn_delay_ms: u64,
+    /// Per-turn decision deadline. In process a decision cannot be cut
+    /// short: slower ones are logged, the move still counts.
+    #[arg(long, value_name = "N", default_value_t = 2000)]
+    pub deadline_ms: u64,
+    /// The game id (names shared-memory services later); a fresh one when absent.
+    #[arg(long, value_name = "ID")]
+    pub game: Option<String>,
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode> {
     let r = args.scenario.resolve(args.mode)?;
+    let scenario = r.scenario;
     if args.scenario.print_scenario {
-        print!("{}", r.scenario.to_toml());
+        print!("{}", scenario.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
-    // Check the terrain too, so that `peg run` already rejects a scenario
-    // that could never be played.
-    peg_world::build_terrain(&r.scenario, &r.label)?;
-    bail!(
-        "{}: the scenario is valid, but playing games is not built yet (the agent comes next); \
-         use `peg render` to see the terrain or --print-scenario to see the scenario",
-        r.label
+    if scenario.mode.learns() {
+        bail!(
+            "{}: mode `{}` needs the R-learner, which is not available yet; \
+             play without learning with --mode {}",
+            r.label,
+            scenario.mode.name(),
+            if scenario.mode.is_pursuit() {
+                "pe"
+            } else {
+                "single"
+            }
+        );
+    }
+    if args.values.is_some() {
+        bail!(
+            "--values: value files belong to the learning modes (single-learn, pe-learn), \
+             and mode `{}` does not learn",
+            scenario.mode.name()
+        );
+    }
+    if args.deadline_ms == 0 {
+        bail!("--deadline-ms: must be at least 1");
+    }
+    let game_id = match args.game {
+        Some(g) if g.is_empty() || g.contains(['/', '\\']) => {
+            bail!("--game: `{g}` is not a usable id (empty or contains a path separator)")
+        }
+        Some(g) => g,
+        None => fresh_game_id(),
+    };
+
+    // Everything that can be wrong with the input is found here, before
+    // the first tick: terrain, positions, fuzzy systems.
+    let terrain = peg_world::build_terrain(&scenario, &r.label)?;
+    let opts = GameOptions {
+        record: args.out.is_some(),
+        turn_delay: Duration::from_millis(args.turn_delay_ms),
+        deadline: Some(Duration::from_millis(args.deadline_ms)),
+        game: game_id,
+    };
+    let report = game::play(&scenario, &terrain, &r.label, &opts, &mut ())?;
+
+    let result_json = serde_json::to_string_pretty(&report.result)? + "\n";
+    if let Some(out) = &args.out {
+        let replay = report
+            .replay
+            .as_ref()
+            .context("a recorded game has a replay")?
+            .to_jsonl();
+        let png = peg_viz::encode_png(&map(&scenario, &terrain, &report))?;
+        write_all_atomically(
+            out,
+            &[
+                ("result.json", result_json.as_bytes()),
+                ("replay.jsonl", &replay),
+                ("map.png", &png),
+            ],
+        )?;
+    }
+    if args.json {
+        print!("{result_json}");
+    } else {
+        print!("{}", summary(&r.label, &report.result));
+        if let Some(out) = &args.out {
+            println!(
+                "wrote {}, {} and {}",
+                out.join("result.json").display(),
+                out.join("replay.jsonl").display(),
+                out.join("map.png").display()
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A game id unique on this machine: process id and start time.
+fn fresh_game_id() -> String {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    format!("peg-{}-{}", std::process::id(), t.as_micros())
+}
+
+/// The human summary: outcome, ticks, per agent path, violations and decision times.
+fn summary(label: &str, r: &GameResult) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{label}: mode {}, seed {}: {} after {} tick{}",
+        r.mode,
+        r.seed,
+        r.outcome.name(),
+        r.ticks,
+        if r.ticks == 1 { "" } else { "s" }
+    );
+    for (role, a) in r.agents.iter() {
+        let _ = writeln!(
+            s,
+            "  {:<8} path {} moves ({:.1} cells), {} violations, {} rejected moves, {}decision p50 {:.1} us, p99 {:.1} us",
+            role.name(),
+            a.path_length,
+            a.euclidean_length,
+            a.violations,
+            a.rejected_moves,
+            if a.reached { "reached, " } else { "" },
+            a.decision_us.p50,
+            a.decision_us.p99
+        );
+    }
+    if let Some(c) = &r.capture {
+        let _ = writeln!(
+            s,
+            "  capture at tick {}: evader {}, pursuer {}",
+            c.tick, c.evader, c.pursuer
+        );
+    }
+    let _ = writeln!(s, "trajectory sha256 {}", r.trajectory_hash);
+    s
+}
+
+/// `map.png`: the terrain with both paths, starts, destinations and the capture point.
+fn map(
+    scenario: &peg_world::Scenario,
+    terrain: &peg_world::Terrain,
+    report: &GameReport,
+) -> image::RgbImage {
+    let markers: Vec<Marker> = crate::render_cmd::markers(scenario);
+    let paths: Vec<(&str, &[peg_world::Cell])> = report
+        .paths
+        .iter()
+        .map(|(role, p)| (role.name(), p.as_slice()))
+        .collect();
+    let r = &report.result;
+    let title = format!(
+        "{} ({}, seed {}): {} after {} ticks",
+        r.scenario,
+        r.mode,
+        r.seed,
+        r.outcome.name(),
+        r.ticks
+    );
+    peg_viz::game::game_map_titled(
+        terrain.view(),
+        &markers,
+        &paths,
+        r.capture.map(|c| c.evader),
+        &title,
     )
 }

@@ -1,0 +1,368 @@
+//! One game in one process: the agents live here, the [`Referee`] drives
+//! them through [`Players`], and the run is summed up as the result object
+//! and, on request, the replay records and paths for `map.png`.
+
+use crate::referee::{PlayerFault, Players, Proposal, Referee, RefereeError, Tick};
+use crate::result::{
+    AgentResult, CaptureRecord, DecisionUs, EndRecord, GameResult, REPLAY_FORMAT, ReplayHeader,
+    Roles, TickRecord,
+};
+use hdrhistogram::Histogram;
+use peg_agent::{Agent, AgentConfig, Network, NetworkError, Observation, Window};
+use peg_world::scenario::AgentRole;
+use peg_world::{Cell, Scenario, Terrain, TerrainView};
+use std::time::{Duration, Instant};
+
+/// Why a game could not be set up or played.
+#[derive(Debug, thiserror::Error)]
+pub enum GameError {
+    #[error("{label}: {source}")]
+    Network {
+        label: String,
+        #[source]
+        source: NetworkError,
+    },
+    #[error("{label}: `{field}`: {message}")]
+    Scenario {
+        label: String,
+        field: String,
+        message: String,
+    },
+    #[error(transparent)]
+    Referee(#[from] RefereeError),
+}
+
+/// Decision times of one agent, in nanoseconds.
+#[derive(Debug, Clone)]
+pub struct Timing {
+    hist: Histogram<u64>,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        // 1 ns .. 1 hour, 3 significant digits.
+        Timing {
+            hist: Histogram::new_with_bounds(1, 3_600_000_000_000, 3)
+                .expect("valid histogram bounds"),
+        }
+    }
+}
+
+impl Timing {
+    pub fn record(&mut self, d: Duration) {
+        let ns = u64::try_from(d.as_nanos()).unwrap_or(u64::MAX);
+        self.hist.saturating_record(ns.max(1));
+    }
+
+    /// p50 / p90 / p99 / max in microseconds (zeros before any decision).
+    pub fn summary(&self) -> DecisionUs {
+        if self.hist.is_empty() {
+            return DecisionUs::default();
+        }
+        let us = |ns: u64| ns as f64 / 1000.0;
+        DecisionUs {
+            p50: us(self.hist.value_at_quantile(0.50)),
+            p90: us(self.hist.value_at_quantile(0.90)),
+            p99: us(self.hist.value_at_quantile(0.99)),
+            max: us(self.hist.max()),
+        }
+    }
+}
+
+/// A seat of the in-process host.
+#[derive(Debug)]
+struct Seat {
+    role: AgentRole,
+    agent: Agent,
+    timing: Timing,
+}
+
+/// The in-process host: owns the agents and answers the referee by
+/// calling [`Agent::decide`] on a [`Window`] of the shared terrain.
+#[derive(Debug)]
+pub struct InProcess<'t> {
+    view: TerrainView<'t>,
+    seats: Vec<Seat>,
+    deadline: Option<Duration>,
+    slow: u32,
+}
+
+impl<'t> InProcess<'t> {
+    /// Loads one network per agent and builds the scenario's agents.
+    pub fn new(scenario: &Scenario, view: TerrainView<'t>, label: &str) -> Result<Self, GameError> {
+        let agents = scenario
+            .game_agents()
+            .map_err(|(field, message)| GameError::Scenario {
+                label: label.to_string(),
+                field,
+                message,
+            })?;
+        let mut seats = Vec::with_capacity(agents.len());
+        for a in agents {
+            let net = Network::load(&scenario.fis).map_err(|source| GameError::Network {
+                label: label.to_string(),
+                source,
+            })?;
+            let cfg = AgentConfig::from_scenario(scenario, a.role).ok_or_else(|| {
+                GameError::Scenario {
+                    label: label.to_string(),
+                    field: format!("agents.{}", a.role.name()),
+                    message: "does not play in this mode".into(),
+                }
+            })?;
+            seats.push(Seat {
+                role: a.role,
+                agent: Agent::new(cfg, net),
+                timing: Timing::default(),
+            });
+        }
+        Ok(InProcess {
+            view,
+            seats,
+            deadline: None,
+            slow: 0,
+        })
+    }
+
+    /// In process a decision cannot be pre-empted, so the deadline is not
+    /// enforced (the move always counts, keeping in-process games a pure
+    /// function of scenario and seed); decisions slower than it are logged
+    /// and counted in [`InProcess::slow_decisions`], not in `missed_deadlines`.
+    pub fn set_deadline(&mut self, d: Option<Duration>) {
+        self.deadline = d;
+    }
+
+    pub fn slow_decisions(&self) -> u32 {
+        self.slow
+    }
+
+    /// The agent of `role`, e.g. to record snapshots of its decisions
+    /// (`Agent::set_recording`, then `Agent::snapshot` after a tick).
+    pub fn agent_mut(&mut self, role: AgentRole) -> Option<&mut Agent> {
+        self.seats
+            .iter_mut()
+            .find(|s| s.role == role)
+            .map(|s| &mut s.agent)
+    }
+
+    pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
+        self.seats
+            .iter()
+            .find(|s| s.role == role)
+            .map(|s| &s.timing)
+    }
+}
+
+impl Players for InProcess<'_> {
+    fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
+        let seat = self
+            .seats
+            .iter_mut()
+            .find(|s| s.role == role)
+            .ok_or_else(|| PlayerFault::Lost(format!("no {} in this game", role.name())))?;
+        let window = Window::new(self.view, obs.position);
+        let started = Instant::now();
+        let d = seat.agent.decide(obs, &window);
+        let took = started.elapsed();
+        seat.timing.record(took);
+        if let Some(limit) = self.deadline
+            && took > limit
+        {
+            self.slow += 1;
+            tracing::warn!(
+                role = role.name(),
+                tick = obs.tick,
+                took_us = took.as_micros() as u64,
+                "decision slower than the deadline"
+            );
+        }
+        Ok(Proposal {
+            target: d.step.map(|m| obs.position.step(m)),
+            kind: d.kind,
+            violations: d.violations,
+            delay_high: d.delay_high,
+        })
+    }
+}
+
+/// How to play a game.
+#[derive(Debug, Clone, Default)]
+pub struct GameOptions {
+    /// Keep the replay records and paths (for `--out`).
+    pub record: bool,
+    /// Sleep between ticks (`--turn-delay-ms`).
+    pub turn_delay: Duration,
+    /// `--deadline-ms` (see [`InProcess::set_deadline`]).
+    pub deadline: Option<Duration>,
+    /// The game id (`--game`), recorded in the replay header.
+    pub game: String,
+}
+
+/// Everything a played game leaves.
+#[derive(Debug, Clone)]
+pub struct GameReport {
+    pub result: GameResult,
+    /// Replay header, one record per tick, end record (when recording).
+    pub replay: Option<Replay>,
+    /// Each agent's cells from its start, in role order (when recording).
+    pub paths: Vec<(AgentRole, Vec<Cell>)>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Replay {
+    pub header: ReplayHeader,
+    pub ticks: Vec<TickRecord>,
+    pub end: EndRecord,
+}
+
+impl Replay {
+    /// `replay.jsonl` bytes: header, ticks, end, one JSON object a line.
+    pub fn to_jsonl(&self) -> Vec<u8> {
+        fn line(out: &mut Vec<u8>, v: &impl serde::Serialize) {
+            serde_json::to_writer(&mut *out, v).expect("replay records always serialise");
+            out.push(b'\n');
+        }
+        let mut out = Vec::with_capacity(256 * (self.ticks.len() + 2));
+        line(&mut out, &self.header);
+        for t in &self.ticks {
+            line(&mut out, t);
+        }
+        line(&mut out, &self.end);
+        out
+    }
+}
+
+/// The replay header of a game about to be played.
+pub fn replay_header(scenario: &Scenario, view: TerrainView<'_>, game: &str) -> ReplayHeader {
+    let agents = scenario.game_agents().unwrap_or_default();
+    let mut starts = Roles::default();
+    let mut destinations = Roles::default();
+    for a in &agents {
+        starts.set(a.role, a.start);
+        if let Some(d) = a.destination {
+            destinations.set(a.role, d);
+        }
+    }
+    ReplayHeader {
+        kind: "header".into(),
+        format: REPLAY_FORMAT,
+        peg_version: env!("CARGO_PKG_VERSION").into(),
+        scenario: scenario.to_toml(),
+        seed: scenario.seed,
+        mode: scenario.mode.name().into(),
+        terrain_sha256: view.digest(),
+        game: game.to_string(),
+        roles: agents.iter().map(|a| a.role).collect(),
+        starts,
+        destinations,
+        max_ticks: scenario.max_ticks,
+    }
+}
+
+/// Watches an in-process game tick by tick, with access to the agents
+/// (e.g. `--snapshot T`: turn recording on in `before_tick` of tick `T`,
+/// read `Agent::snapshot` in `after_tick`). `()` watches nothing.
+pub trait Observer {
+    /// Before tick `tick` (1 for the first) is played.
+    fn before_tick(&mut self, _tick: u32, _host: &mut InProcess<'_>) {}
+    /// After a tick is applied.
+    fn after_tick(&mut self, _tick: &Tick, _host: &mut InProcess<'_>) {}
+}
+
+impl Observer for () {}
+
+/// Plays a whole game in this process (`SPEC §8`), showing every tick to
+/// `observer`.
+pub fn play(
+    scenario: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    observer: &mut impl Observer,
+) -> Result<GameReport, GameError> {
+    let view = terrain.view();
+    let mut referee = Referee::new(scenario, view).map_err(|e| match e {
+        RefereeError::Scenario { field, message } => GameError::Scenario {
+            label: label.to_string(),
+            field,
+            message,
+        },
+        e => GameError::Referee(e),
+    })?;
+    let mut host = InProcess::new(scenario, view, label)?;
+    host.set_deadline(opts.deadline);
+    let mut paths: Vec<(AgentRole, Vec<Cell>)> =
+        referee.tallies().map(|t| (t.role, vec![t.start])).collect();
+    let mut ticks = Vec::new();
+    if opts.record {
+        ticks.reserve(scenario.max_ticks.min(100_000) as usize);
+    }
+    let started = Instant::now();
+    loop {
+        observer.before_tick(referee.tick() + 1, &mut host);
+        let tick = referee.step(&mut host)?;
+        if opts.record {
+            for a in tick.agents() {
+                if let Some((_, p)) = paths.iter_mut().find(|(r, _)| *r == a.role)
+                    && p.last() != Some(&a.position)
+                {
+                    p.push(a.position);
+                }
+            }
+            ticks.push(TickRecord::from_tick(&tick));
+        }
+        observer.after_tick(&tick, &mut host);
+        if tick.outcome.is_some() {
+            break;
+        }
+        if !opts.turn_delay.is_zero() {
+            std::thread::sleep(opts.turn_delay);
+        }
+    }
+    let outcome = referee.outcome().expect("the loop ends on an outcome");
+    tracing::info!(
+        outcome = outcome.name(),
+        ticks = referee.tick(),
+        elapsed_ms = started.elapsed().as_millis() as u64,
+        slow_decisions = host.slow_decisions(),
+        "game over"
+    );
+    let mut agents = Roles::default();
+    for t in referee.tallies() {
+        let us = host.timing(t.role).map(Timing::summary).unwrap_or_default();
+        agents.set(t.role, AgentResult::from_tally(t, us));
+    }
+    let hash = referee.trajectory_hash();
+    let result = GameResult {
+        scenario: scenario.name.clone(),
+        mode: scenario.mode.name().into(),
+        seed: scenario.seed,
+        outcome,
+        ticks: referee.tick(),
+        agents,
+        capture: referee.capture().map(|c| CaptureRecord {
+            tick: c.tick,
+            evader: c.evader,
+            pursuer: c.pursuer,
+        }),
+        trajectory_hash: hash.clone(),
+    };
+    let replay = opts.record.then(|| Replay {
+        header: replay_header(scenario, view, &opts.game),
+        ticks,
+        end: EndRecord {
+            kind: "end".into(),
+            outcome,
+            ticks: referee.tick(),
+            trajectory_hash: hash,
+        },
+    });
+    if !opts.record {
+        paths.clear();
+    }
+    Ok(GameReport {
+        result,
+        replay,
+        paths,
+    })
+}

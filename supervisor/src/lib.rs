@@ -1,0 +1,15 @@
+//! # peg-supervisor
+//!
+//! The library half of the `peg` command: the referee (`SPEC §8`), the
+//! in-process game host, and the result and replay records (CONTRACT).
+//! The binary (`src/main.rs`) adds the command line.
+//!
+//! It must not contain model logic that belongs to world or agent.
+
+pub mod game;
+pub mod referee;
+pub mod result;
+
+pub use game::{GameError, GameOptions, GameReport, InProcess, Observer, play};
+pub use referee::{Outcome, PlayerFault, Players, Proposal, Referee, RefereeError};
+pub use result::GameResult;

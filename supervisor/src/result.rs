@@ -1,0 +1,294 @@
+//! The result object (CONTRACT, "Result object": `--json`, `result.json`)
+//! and the records of `replay.jsonl` (`docs/replay.md`). Field names are a
+//! contract: add freely, never rename.
+
+use crate::referee::{Action, AgentTally, Outcome, Rejection, Tick};
+use peg_agent::{Intel, StepKind};
+use peg_world::Cell;
+use peg_world::scenario::AgentRole;
+use serde::{Deserialize, Serialize};
+
+/// One value per role, serialised as an object keyed by role name in
+/// role order (`rover`, `evader`, `pursuer`), absent roles left out.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Roles<T> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rover: Option<T>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evader: Option<T>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pursuer: Option<T>,
+}
+
+impl<T> Default for Roles<T> {
+    fn default() -> Self {
+        Roles {
+            rover: None,
+            evader: None,
+            pursuer: None,
+        }
+    }
+}
+
+impl<T> Roles<T> {
+    pub fn get(&self, role: AgentRole) -> Option<&T> {
+        match role {
+            AgentRole::Rover => self.rover.as_ref(),
+            AgentRole::Evader => self.evader.as_ref(),
+            AgentRole::Pursuer => self.pursuer.as_ref(),
+        }
+    }
+
+    pub fn set(&mut self, role: AgentRole, v: T) {
+        *match role {
+            AgentRole::Rover => &mut self.rover,
+            AgentRole::Evader => &mut self.evader,
+            AgentRole::Pursuer => &mut self.pursuer,
+        } = Some(v);
+    }
+
+    /// The present values in role order.
+    pub fn iter(&self) -> impl Iterator<Item = (AgentRole, &T)> {
+        [
+            (AgentRole::Rover, &self.rover),
+            (AgentRole::Evader, &self.evader),
+            (AgentRole::Pursuer, &self.pursuer),
+        ]
+        .into_iter()
+        .filter_map(|(r, v)| v.as_ref().map(|v| (r, v)))
+    }
+}
+
+/// Decision wall time in microseconds, around the agent's decision only.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct DecisionUs {
+    pub p50: f64,
+    pub p90: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// One agent's part of the result object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentResult {
+    pub path_length: u32,
+    pub euclidean_length: f64,
+    pub violations: u32,
+    pub reached: bool,
+    pub restarts: u32,
+    pub missed_deadlines: u32,
+    pub rejected_moves: u32,
+    pub decision_us: DecisionUs,
+}
+
+impl AgentResult {
+    pub fn from_tally(t: &AgentTally, decision_us: DecisionUs) -> AgentResult {
+        AgentResult {
+            path_length: t.path_length,
+            // Rounded to micro-cells so the JSON is short and stable.
+            euclidean_length: (t.euclidean_length * 1e6).round() / 1e6,
+            violations: t.violations,
+            reached: t.reached,
+            restarts: 0,
+            missed_deadlines: t.missed_deadlines,
+            rejected_moves: t.rejected_moves,
+            decision_us,
+        }
+    }
+}
+
+/// The capture event of the result object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CaptureRecord {
+    pub tick: u32,
+    pub evader: Cell,
+    pub pursuer: Cell,
+}
+
+/// The result object (CONTRACT).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GameResult {
+    /// The scenario's `name`.
+    pub scenario: String,
+    pub mode: String,
+    pub seed: u64,
+    pub outcome: Outcome,
+    /// Ticks played.
+    pub ticks: u32,
+    pub agents: Roles<AgentResult>,
+    /// `null` unless the outcome is `captured`.
+    pub capture: Option<CaptureRecord>,
+    /// See [`crate::referee::Referee::trajectory_hash`].
+    pub trajectory_hash: String,
+}
+
+/// Version of the replay format (`docs/replay.md`).
+pub const REPLAY_FORMAT: u32 = 1;
+
+/// Line 1 of `replay.jsonl`: everything needed to play the game again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReplayHeader {
+    /// Always `"header"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub format: u32,
+    pub peg_version: String,
+    /// The resolved scenario as TOML (`Scenario::to_toml`): it parses back
+    /// to the same scenario, seed and mode included.
+    pub scenario: String,
+    pub seed: u64,
+    pub mode: String,
+    /// `TerrainView::digest` of the terrain played on.
+    pub terrain_sha256: String,
+    /// The game id (`--game`).
+    pub game: String,
+    /// The agents in role order (the order of the trajectory hash).
+    pub roles: Vec<AgentRole>,
+    pub starts: Roles<Cell>,
+    pub destinations: Roles<Cell>,
+    pub max_ticks: u32,
+}
+
+/// A proposal the referee refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RejectedRecord {
+    pub target: Cell,
+    pub reason: Rejection,
+}
+
+/// What an agent's observation said of its opponent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntelRecord {
+    /// No opponent (single games).
+    None,
+    /// Inside the metazone: the opponent's cell.
+    Sensed(Cell),
+    /// The last octant report (0 = east, counter-clockwise) and its age in
+    /// the agent's own decisions.
+    Octant { octant: u8, age: u32 },
+}
+
+impl From<Intel> for IntelRecord {
+    fn from(i: Intel) -> Self {
+        match i {
+            Intel::None => IntelRecord::None,
+            Intel::Sensed(c) => IntelRecord::Sensed(c),
+            Intel::Octant { octant, age } => IntelRecord::Octant { octant, age },
+        }
+    }
+}
+
+/// How an agent's tick went: its decision's [`StepKind`], or why it did not decide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KindRecord {
+    Greedy,
+    Fuzzy,
+    Backtrack,
+    Unwet,
+    /// No decision: paying the ticks of the last move (`SPEC §6.6`).
+    Pause,
+    /// No decision: the player missed its deadline.
+    Missed,
+}
+
+impl From<StepKind> for KindRecord {
+    fn from(k: StepKind) -> Self {
+        match k {
+            StepKind::Greedy => KindRecord::Greedy,
+            StepKind::Fuzzy => KindRecord::Fuzzy,
+            StepKind::Backtrack => KindRecord::Backtrack,
+            StepKind::Unwet => KindRecord::Unwet,
+        }
+    }
+}
+
+/// One line per tick of `replay.jsonl`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TickRecord {
+    /// Always `"tick"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// 1 for the first tick; the observations of tick `n` were built
+    /// from the state at the end of tick `n - 1` (the starts for tick 1).
+    pub tick: u32,
+    /// Cells at the end of the tick.
+    pub positions: Roles<Cell>,
+    /// The move made, `null` when the agent stayed.
+    pub moves: Roles<Option<peg_world::Move>>,
+    pub kinds: Roles<KindRecord>,
+    /// What each deciding agent was told; `null` when it did not decide.
+    pub intel: Roles<Option<IntelRecord>>,
+    /// Violations counted this tick (`SPEC §6.6`).
+    pub violations: Roles<u32>,
+    /// A refused proposal, else `null`.
+    pub rejected: Roles<Option<RejectedRecord>>,
+    /// The agent decided and had no legal move (`stuck` in single games).
+    pub no_move: Roles<bool>,
+    /// Ticks the agent will now pause for the move's pace (`SPEC §6.6`).
+    pub pause: Roles<u32>,
+}
+
+impl TickRecord {
+    pub fn from_tick(t: &Tick) -> TickRecord {
+        let mut r = TickRecord {
+            kind: "tick".into(),
+            tick: t.tick,
+            positions: Roles::default(),
+            moves: Roles::default(),
+            kinds: Roles::default(),
+            intel: Roles::default(),
+            violations: Roles::default(),
+            rejected: Roles::default(),
+            no_move: Roles::default(),
+            pause: Roles::default(),
+        };
+        for a in t.agents() {
+            let role = a.role;
+            r.positions.set(role, a.position);
+            r.intel.set(role, a.intel.map(IntelRecord::from));
+            let (mv, kind, viol, rej, none, pause) = match a.action {
+                Action::Pause => (None, KindRecord::Pause, 0, None, false, 0),
+                Action::Missed => (None, KindRecord::Missed, 0, None, false, 0),
+                Action::NoMove { kind } => (None, kind.into(), 0, None, true, 0),
+                Action::Rejected {
+                    kind,
+                    target,
+                    reason,
+                } => (
+                    None,
+                    kind.into(),
+                    0,
+                    Some(RejectedRecord { target, reason }),
+                    false,
+                    0,
+                ),
+                Action::Moved {
+                    kind,
+                    step,
+                    violations,
+                    pause,
+                } => (Some(step), kind.into(), violations, None, false, pause),
+            };
+            r.moves.set(role, mv);
+            r.kinds.set(role, kind);
+            r.violations.set(role, viol);
+            r.rejected.set(role, rej);
+            r.no_move.set(role, none);
+            r.pause.set(role, pause);
+        }
+        r
+    }
+}
+
+/// The last line of `replay.jsonl`: how the game ended, to check a replay against.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EndRecord {
+    /// Always `"end"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub outcome: Outcome,
+    pub ticks: u32,
+    pub trajectory_hash: String,
+}
