@@ -3,7 +3,8 @@
 //! End-to-end tests that run the real `peg` binaries as a user would. The
 //! library part only finds those binaries; the tests live in `tests/`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 /// The path of a workspace binary (`peg`, later `peg-world`, `peg-agent`),
 /// built beside this test executable by `cargo test --workspace` or
@@ -22,4 +23,23 @@ pub fn bin(name: &str) -> PathBuf {
         path.display()
     );
     path
+}
+
+/// Runs `peg` with `args` in `cwd` and waits for it.
+pub fn peg(args: &[&str], cwd: &Path) -> Output {
+    Command::new(bin("peg"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("peg runs")
+}
+
+/// A finished command's standard output, as text.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A finished command's standard error, as text.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }

@@ -2,25 +2,9 @@
 //! them, including the bad-input contract (exit 2, a message naming the
 //! file and field, no output files).
 
-use peg_tests::bin;
+use peg_tests::{peg, stderr, stdout};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn peg(args: &[&str], cwd: &Path) -> Output {
-    Command::new(bin("peg"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("peg runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Output;
 
 fn digest_line(o: &Output) -> String {
     stdout(o)

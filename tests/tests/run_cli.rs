@@ -3,22 +3,9 @@
 //! three `--out` files, the outcomes of single games, and bad input
 //! (exit 2, nothing written).
 
-use peg_tests::bin;
+use peg_tests::{peg, stderr};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn peg(args: &[&str], cwd: &Path) -> Output {
-    Command::new(bin("peg"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("peg runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Runs `peg run ARGS --json` and returns the result object.
 fn run_json(args: &[&str], cwd: &Path) -> Value {

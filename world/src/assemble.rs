@@ -4,7 +4,7 @@
 
 use crate::dem;
 use crate::generate;
-use crate::geometry::Cell;
+use crate::geometry::{Cell, Move};
 use crate::reach::reachable_from;
 use crate::scenario::{GameAgent, Scenario, ScenarioError};
 use crate::terrain::{ObstacleType, Region, Terrain};
@@ -170,16 +170,7 @@ fn dissolve_blobs_at(regions: &mut [u8], w: u32, h: u32, agents: &[GameAgent], r
                 continue;
             }
             regions[i] = Region::Go.code();
-            for (dx, dy) in [
-                (1, 0),
-                (1, 1),
-                (0, 1),
-                (-1, 1),
-                (-1, 0),
-                (-1, -1),
-                (0, -1),
-                (1, -1),
-            ] {
+            for (dx, dy) in Move::ALL.map(Move::delta) {
                 let (nx, ny) = (x + dx, y + dy);
                 if nx >= 0 && ny >= 0 && (nx as u32) < w && (ny as u32) < h {
                     stack.push((nx, ny));
