@@ -1,22 +1,16 @@
 //! `peg fis export|eval` end to end (CONTRACT.md; SPEC §5.1).
 
 use peg_agent::fuzzy::{EvalOptions, Evaluator, NoFire, Sampling, systems};
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use peg_tests::stdout;
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn peg(args: &[&str]) -> Output {
-    Command::new(peg_tests::bin("peg"))
-        .args(args)
-        .output()
-        .expect("run peg")
+    peg_tests::peg(args, Path::new("."))
 }
 
 fn shipped_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../agent/fis")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).unwrap()
 }
 
 #[test]
