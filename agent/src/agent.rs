@@ -11,8 +11,12 @@ use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Metazone, Percept, octant_bearing};
 use crate::window::{PERCEPT_RADIUS, Window};
+use peg_learner::reward::{self, Better, Candidate};
+use peg_learner::{Learner, Rates, State};
 use peg_world::rng::{Purpose, Role, Stream};
-use peg_world::scenario::{AgentRole, DecisionSettings, InputMode, ObstacleTypes, Scenario};
+use peg_world::scenario::{
+    AgentRole, DecisionSettings, InputMode, LearningSettings, ObstacleTypes, Scenario,
+};
 use peg_world::{Cell, Level, Move, ObstacleType};
 use std::collections::{HashMap, HashSet};
 
@@ -34,8 +38,12 @@ pub struct AgentConfig {
     pub obstacles: ObstacleTypes,
     pub inputs: InputMode,
     pub decision: DecisionSettings,
-    /// The game seed, for the agent's own random stream.
+    /// The game seed, for the agent's own random streams.
     pub seed: u64,
+    /// Learning modes: the R-learning rates (`SPEC §7`); `None` without learning.
+    pub learning: Option<Rates>,
+    /// The reward's violation weight and the learning map's fusion weight.
+    pub learning_tuning: LearningSettings,
 }
 
 impl AgentConfig {
@@ -50,7 +58,21 @@ impl AgentConfig {
             inputs: s.fis.inputs,
             decision: s.decision,
             seed: s.seed,
+            learning_tuning: s.learning,
+            learning: s
+                .mode
+                .learns()
+                .then(|| Rates::new(s.learning.alpha, s.learning.beta).ok())
+                .flatten(),
         })
+    }
+
+    /// A new learner for this agent, drawn from its own stream (`SPEC §7`:
+    /// values and ρ uniform in [0, 0.1)); `None` without learning.
+    pub fn new_learner(&self) -> Option<Learner> {
+        let rates = self.learning?;
+        let mut rng = Stream::new(self.seed, self.stream_role(), Purpose::LearnerInit);
+        Some(Learner::new_random(rates, || rng.unit()))
     }
 
     fn stream_role(&self) -> Role {
@@ -156,6 +178,9 @@ pub struct Agent {
     scratch: Scratch,
     record: bool,
     snapshot: Option<Snapshot>,
+    /// Learning modes: the learner and the step waiting for its next state.
+    learner: Option<Learner>,
+    pending: Option<(State, usize, f64)>,
 }
 
 /// The target of one decision and how ties are broken (`SPEC §6.4`).
@@ -170,6 +195,7 @@ struct Aim {
 impl Agent {
     pub fn new(cfg: AgentConfig, net: Network) -> Agent {
         let rng = Stream::new(cfg.seed, cfg.stream_role(), Purpose::FisInputs);
+        let learner = cfg.new_learner();
         Agent {
             cfg,
             net,
@@ -178,7 +204,97 @@ impl Agent {
             scratch: Scratch::default(),
             record: false,
             snapshot: None,
+            learner,
+            pending: None,
         }
+    }
+
+    /// Starts from saved values instead of new ones (`SPEC §7`: values
+    /// persist between runs). Ignored without learning.
+    pub fn set_learner(&mut self, learner: Learner) {
+        if self.cfg.learning.is_some() {
+            self.learner = Some(learner);
+        }
+    }
+
+    /// The learner, to save its values after the game.
+    pub fn learner(&self) -> Option<&Learner> {
+        self.learner.as_ref()
+    }
+
+    /// The game is over with the agent on `position`: apply the last
+    /// step's update, whose next state no decision will see (`SPEC §7`).
+    pub fn finish(&mut self, position: Cell, w: &Window<'_>) {
+        self.memory.arrive(position);
+        self.learn_arrival(position, w);
+    }
+
+    /// The R-learning state of the 5 x 5 around `pos` (`SPEC §7`).
+    fn learning_state(pos: Cell, w: &Window<'_>) -> State {
+        State::from_obstacles(
+            w.cells(2)
+                .filter(|c| w.obstacle(*c).is_some())
+                .map(|c| (c.x - pos.x, c.y - pos.y)),
+        )
+    }
+
+    /// Completes the pending update now that the move's next state is known.
+    fn learn_arrival(&mut self, pos: Cell, w: &Window<'_>) {
+        let (Some(learner), Some((s, a, r))) = (self.learner.as_mut(), self.pending.take()) else {
+            return;
+        };
+        let next = Self::learning_state(pos, w);
+        // Rewards lie in [-3, 3] and values stay bounded, so the update
+        // cannot be refused (a refusal would leave the table unchanged).
+        let updated = learner.update(s, a, r, next);
+        debug_assert!(updated.is_ok(), "learner update refused: {updated:?}");
+    }
+
+    /// The immediate reward of moving by `m` (`SPEC §7`): the neighbours
+    /// ranked by distance to the final target (pursuer: angular closeness to
+    /// the evader's direction), the violation term, and the evader's
+    /// pursuer term when it has intel.
+    fn reward(&self, pos: Cell, m: Move, aim: Aim, violated: bool, w: &Window<'_>) -> f64 {
+        let mut target = [Candidate {
+            action: 0,
+            score: 0.0,
+            enterable: false,
+        }; 8];
+        let mut away = target;
+        let evader_dir = pos.bearing_to(aim.target);
+        let pursuer_dir = match (self.cfg.role, aim.opponent) {
+            (AgentRole::Evader, Intel::Sensed(p)) => Some(pos.bearing_to(p)),
+            (AgentRole::Evader, Intel::Octant { octant, .. }) => Some(octant_bearing(octant)),
+            _ => None,
+        };
+        for mv in Move::ALL {
+            let n = pos.step(mv);
+            let enterable = w.is_enterable(n);
+            let score = match self.cfg.role {
+                AgentRole::Pursuer => reward::angular_distance(pos.bearing_to(n), evader_dir),
+                _ => n.distance(aim.target),
+            };
+            target[mv.index()] = Candidate {
+                action: mv.index(),
+                score,
+                enterable,
+            };
+            if let Some(p) = pursuer_dir {
+                let score = reward::angular_distance(pos.bearing_to(n), p);
+                away[mv.index()] = Candidate {
+                    action: mv.index(),
+                    score,
+                    enterable,
+                };
+            }
+        }
+        let a = m.index();
+        let mut r = reward::rank_reward(&target, a, Better::Lower).unwrap_or(0.0)
+            + self.cfg.learning_tuning.violation_weight * reward::violation_term(violated);
+        if pursuer_dir.is_some() {
+            r += reward::rank_reward(&away, a, Better::Higher).unwrap_or(0.0);
+        }
+        r
     }
 
     pub fn config(&self) -> &AgentConfig {
@@ -203,9 +319,22 @@ impl Agent {
     pub fn decide(&mut self, obs: &Observation, w: &Window<'_>) -> Decision {
         let pos = obs.position;
         self.memory.arrive(pos);
+        self.learn_arrival(pos, w);
         self.snapshot = None;
         let aim = self.aim(obs);
+        let decision = self.decide_step(pos, aim, obs, w);
+        if self.learner.is_some()
+            && let Some(m) = decision.step
+        {
+            let s = Self::learning_state(pos, w);
+            let r = self.reward(pos, m, aim, decision.violations > 0, w);
+            self.pending = Some((s, m.index(), r));
+        }
+        decision
+    }
 
+    /// The step itself, without learning's bookkeeping.
+    fn decide_step(&mut self, pos: Cell, aim: Aim, obs: &Observation, w: &Window<'_>) -> Decision {
         // SPEC §6.5 wetting: leave a window that holds too much of our own path.
         if let Some(d) = self.unwet(pos, obs.destination, w) {
             return d;
@@ -429,7 +558,7 @@ impl Agent {
                 probability: Some(p),
                 ..Maps::default()
             }
-            .fuse(mix)
+            .fuse(mix, self.cfg.learning_tuning.map_weight)
         });
         if let (Some(s), Some(f)) = (snap, fused) {
             s.pass2 = Some(PassSnapshot {
@@ -504,7 +633,7 @@ impl Agent {
 
         // Pass 1: the best cell of the 9 x 9 becomes the temporary destination.
         let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, fire, percept, &heights, w);
-        let fused1 = maps1.fuse(mix1);
+        let fused1 = maps1.fuse(mix1, self.cfg.learning_tuning.map_weight);
         let mut temp: Option<(f64, f64, Cell)> = None;
         for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
             if forbidden[i] {
@@ -532,8 +661,19 @@ impl Agent {
             target: temp,
             ..aim
         };
-        let (maps2, mix2) = self.pass(pos, temp, obs.opponent, fire, percept, &heights, w);
-        let fused2 = maps2.fuse(mix2);
+        let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, fire, percept, &heights, w);
+        // SPEC §6.2-6.3: with learning, pass 2 adds the learner's ranks of
+        // the 8 moves as a fourth map, and the weights change.
+        if let Some(l) = &self.learner {
+            let ranks = l.ranks(Self::learning_state(pos, w));
+            let mut m = [0.0; CELLS];
+            for mv in Move::ALL {
+                let (dx, dy) = mv.delta();
+                m[maps::index(dx, dy).expect("neighbour")] = ranks[mv.index()];
+            }
+            maps2.learning = Some(m);
+        }
+        let fused2 = maps2.fuse(mix2, self.cfg.learning_tuning.map_weight);
         let delay = self
             .scratch
             .outs

@@ -15,6 +15,7 @@ pub mod network;
 pub mod observation;
 pub mod perception;
 pub mod window;
+pub mod wire;
 
 pub use agent::{Agent, AgentConfig, Memory, Snapshot};
 pub use network::{Network, NetworkError};

@@ -142,8 +142,10 @@ pub enum PursuerMix {
 
 impl Maps {
     /// Fuses the present maps with the thesis weights (`SPEC §6.3`),
-    /// renormalised over the maps present. Without any map every cell is 0.
-    pub fn fuse(&self, mix: PursuerMix) -> Map {
+    /// renormalised over the maps present; the learning map, when present,
+    /// weighs `learning_weight` (0.2 in the thesis). Without any map every
+    /// cell is 0.
+    pub fn fuse(&self, mix: PursuerMix, learning_weight: f64) -> Map {
         let direction = match (mix, self.direction, self.probability) {
             (PursuerMix::Inside, _, Some(p)) => Some(p),
             (PursuerMix::Outside, Some(d), Some(p)) => {
@@ -157,7 +159,7 @@ impl Maps {
             (_, d, _) => d,
         };
         let weights: [f64; 4] = if self.learning.is_some() {
-            [0.4, 0.2, 0.2, 0.2]
+            [0.4, 0.2, 0.2, learning_weight]
         } else {
             [0.5, 0.3, 0.2, 0.0]
         };
@@ -260,15 +262,15 @@ mod tests {
             separation: Some(zeros),
             ..Maps::default()
         };
-        let f = maps.fuse(PursuerMix::None);
+        let f = maps.fuse(PursuerMix::None, 0.2);
         assert!((f[0] - 0.5 / 0.8).abs() < 1e-12);
         let maps = Maps {
             direction: Some(zeros),
             probability: Some(ones),
             ..Maps::default()
         };
-        assert!((maps.fuse(PursuerMix::Outside)[0] - 0.6).abs() < 1e-12);
-        assert_eq!(maps.fuse(PursuerMix::Inside)[0], 1.0);
-        assert_eq!(maps.fuse(PursuerMix::None)[0], 0.0);
+        assert!((maps.fuse(PursuerMix::Outside, 0.2)[0] - 0.6).abs() < 1e-12);
+        assert_eq!(maps.fuse(PursuerMix::Inside, 0.2)[0], 1.0);
+        assert_eq!(maps.fuse(PursuerMix::None, 0.2)[0], 0.0);
     }
 }

@@ -9,6 +9,7 @@ use crate::result::{
 };
 use hdrhistogram::Histogram;
 use peg_agent::{Agent, AgentConfig, Network, NetworkError, Observation, Window};
+use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain, TerrainView};
 use std::time::{Duration, Instant};
@@ -145,6 +146,32 @@ impl<'t> InProcess<'t> {
             .map(|s| &mut s.agent)
     }
 
+    /// Starts `role`'s learner from saved values (`SPEC §7`).
+    pub fn set_learner(&mut self, role: AgentRole, learner: Learner) {
+        if let Some(a) = self.agent_mut(role) {
+            a.set_learner(learner);
+        }
+    }
+
+    /// The game is over: every agent makes its last learning update from
+    /// its final cell.
+    pub fn finish_learning(&mut self, positions: impl Iterator<Item = (AgentRole, Cell)>) {
+        for (role, pos) in positions {
+            let view = self.view;
+            if let Some(a) = self.agent_mut(role) {
+                a.finish(pos, &Window::new(view, pos));
+            }
+        }
+    }
+
+    /// The agents' learners (learning modes).
+    pub fn learners(&self) -> Vec<(AgentRole, Learner)> {
+        self.seats
+            .iter()
+            .filter_map(|s| s.agent.learner().map(|l| (s.role, l.clone())))
+            .collect()
+    }
+
     pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
         self.seats
             .iter()
@@ -196,6 +223,9 @@ pub struct GameOptions {
     pub deadline: Option<Duration>,
     /// The game id (`--game`), recorded in the replay header.
     pub game: String,
+    /// Learning modes: the values each learner starts from (loaded from
+    /// `--values`); a role without one starts from new random values.
+    pub learners: Vec<(AgentRole, Learner)>,
 }
 
 /// Everything a played game leaves.
@@ -206,6 +236,8 @@ pub struct GameReport {
     pub replay: Option<Replay>,
     /// Each agent's cells from its start, in role order (when recording).
     pub paths: Vec<(AgentRole, Vec<Cell>)>,
+    /// Learning modes: each learner after the game's last update, to save.
+    pub learners: Vec<(AgentRole, Learner)>,
 }
 
 #[derive(Debug, Clone)]
@@ -271,6 +303,80 @@ pub trait Observer {
 
 impl Observer for () {}
 
+/// A host of a game's agents, in process or not: it answers the referee
+/// ([`Players`]) and tells the decision times it measured.
+pub trait Host: Players {
+    /// The agent's decision times so far.
+    fn decision_us(&self, role: AgentRole) -> DecisionUs;
+    /// Decisions slower than the deadline that still counted (in process).
+    fn slow_decisions(&self) -> u32 {
+        0
+    }
+    /// Called once a tick is committed (multi-process: the world gets the state).
+    fn committed(&mut self, _tick: &Tick) -> Result<(), GameError> {
+        Ok(())
+    }
+    /// The game is over: the agents' last learning update from their final cells.
+    fn finish(&mut self, _positions: &[(AgentRole, Cell)]) {}
+    /// The learners after the game (learning modes), to save.
+    fn learners(&self) -> Vec<(AgentRole, Learner)> {
+        Vec::new()
+    }
+}
+
+impl Host for InProcess<'_> {
+    fn decision_us(&self, role: AgentRole) -> DecisionUs {
+        self.timing(role).map(Timing::summary).unwrap_or_default()
+    }
+
+    fn slow_decisions(&self) -> u32 {
+        self.slow
+    }
+
+    fn finish(&mut self, positions: &[(AgentRole, Cell)]) {
+        self.finish_learning(positions.iter().copied());
+    }
+
+    fn learners(&self) -> Vec<(AgentRole, Learner)> {
+        InProcess::learners(self)
+    }
+}
+
+/// Hooks around each tick of [`play_on`], with the host at hand.
+pub trait TickHooks<H> {
+    fn before(&mut self, _tick: u32, _host: &mut H) {}
+    fn after(&mut self, _tick: &Tick, _host: &mut H) {}
+}
+
+impl<H> TickHooks<H> for () {}
+
+struct ObserverHooks<'o, O>(&'o mut O);
+
+impl<'t, O: Observer> TickHooks<InProcess<'t>> for ObserverHooks<'_, O> {
+    fn before(&mut self, tick: u32, host: &mut InProcess<'t>) {
+        self.0.before_tick(tick, host);
+    }
+    fn after(&mut self, tick: &Tick, host: &mut InProcess<'t>) {
+        self.0.after_tick(tick, host);
+    }
+}
+
+/// The referee of `scenario` on `view`, with errors named after `label`.
+pub fn referee_for<'t>(
+    scenario: &Scenario,
+    view: TerrainView<'t>,
+    label: &str,
+) -> Result<Referee<'t>, GameError> {
+    Referee::new(scenario, view).map_err(|e| match e {
+        RefereeError::Scenario { field, message } => GameError::Scenario {
+            label: label.to_string(),
+            field,
+            message,
+        },
+        e => GameError::Referee(e),
+    })
+}
+
 /// Plays a whole game in this process (`SPEC §8`), showing every tick to
 /// `observer`.
 pub fn play(
@@ -281,16 +387,32 @@ pub fn play(
     observer: &mut impl Observer,
 ) -> Result<GameReport, GameError> {
     let view = terrain.view();
-    let mut referee = Referee::new(scenario, view).map_err(|e| match e {
-        RefereeError::Scenario { field, message } => GameError::Scenario {
-            label: label.to_string(),
-            field,
-            message,
-        },
-        e => GameError::Referee(e),
-    })?;
+    let referee = referee_for(scenario, view, label)?;
     let mut host = InProcess::new(scenario, view, label)?;
     host.set_deadline(opts.deadline);
+    for (role, l) in &opts.learners {
+        host.set_learner(*role, l.clone());
+    }
+    play_on(
+        scenario,
+        view,
+        opts,
+        referee,
+        &mut host,
+        &mut ObserverHooks(observer),
+    )
+}
+
+/// Plays a whole game with `referee` over any [`Host`]: the loop both
+/// process layouts share, so they give the same ticks.
+pub fn play_on<H: Host>(
+    scenario: &Scenario,
+    view: TerrainView<'_>,
+    opts: &GameOptions,
+    mut referee: Referee<'_>,
+    host: &mut H,
+    hooks: &mut impl TickHooks<H>,
+) -> Result<GameReport, GameError> {
     let mut paths: Vec<(AgentRole, Vec<Cell>)> =
         referee.tallies().map(|t| (t.role, vec![t.start])).collect();
     let mut ticks = Vec::new();
@@ -299,8 +421,9 @@ pub fn play(
     }
     let started = Instant::now();
     loop {
-        observer.before_tick(referee.tick() + 1, &mut host);
-        let tick = referee.step(&mut host)?;
+        hooks.before(referee.tick() + 1, host);
+        let tick = referee.step(host)?;
+        host.committed(&tick)?;
         if opts.record {
             for a in tick.agents() {
                 if let Some((_, p)) = paths.iter_mut().find(|(r, _)| *r == a.role)
@@ -311,7 +434,7 @@ pub fn play(
             }
             ticks.push(TickRecord::from_tick(&tick));
         }
-        observer.after_tick(&tick, &mut host);
+        hooks.after(&tick, host);
         if tick.outcome.is_some() {
             break;
         }
@@ -320,6 +443,8 @@ pub fn play(
         }
     }
     let outcome = referee.outcome().expect("the loop ends on an outcome");
+    let finals: Vec<(AgentRole, Cell)> = referee.tallies().map(|t| (t.role, t.position)).collect();
+    host.finish(&finals);
     tracing::info!(
         outcome = outcome.name(),
         ticks = referee.tick(),
@@ -329,8 +454,7 @@ pub fn play(
     );
     let mut agents = Roles::default();
     for t in referee.tallies() {
-        let us = host.timing(t.role).map(Timing::summary).unwrap_or_default();
-        agents.set(t.role, AgentResult::from_tally(t, us));
+        agents.set(t.role, AgentResult::from_tally(t, host.decision_us(t.role)));
     }
     let hash = referee.trajectory_hash();
     let result = GameResult {
@@ -364,5 +488,6 @@ pub fn play(
         result,
         replay,
         paths,
+        learners: host.learners(),
     })
 }

@@ -7,8 +7,11 @@
 //! It must not contain model logic that belongs to world or agent.
 
 pub mod game;
+pub mod learning;
+pub mod processes;
 pub mod referee;
 pub mod result;
+pub mod snapshot;
 
 pub use game::{GameError, GameOptions, GameReport, InProcess, Observer, play};
 pub use referee::{Outcome, PlayerFault, Players, Proposal, Referee, RefereeError};

@@ -1,6 +1,9 @@
 //! `peg`: the command users run (CONTRACT.md, "Commands").
 
+mod ctl_cmd;
 mod fis_cmd;
+mod layout_args;
+mod learn_cmd;
 mod output;
 mod render_cmd;
 mod run_cmd;
@@ -20,8 +23,12 @@ struct Cli {
 enum Command {
     /// Run one game (modes single and pe, in this process) and print its result.
     Run(run_cmd::RunArgs),
+    /// Run the same game N times, each run learning from the previous one's values.
+    Learn(learn_cmd::LearnArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
     Render(render_cmd::RenderArgs),
+    /// Act on a running game: status (restart and replace to come).
+    Ctl(ctl_cmd::CtlArgs),
     /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
     Fis(fis_cmd::FisArgs),
 }
@@ -43,6 +50,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => run_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
+        Command::Learn(a) => learn_cmd::run(a),
+        Command::Ctl(a) => ctl_cmd::run(a),
         Command::Fis(a) => fis_cmd::run(a),
     };
     match result {

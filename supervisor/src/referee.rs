@@ -60,6 +60,19 @@ pub enum PlayerFault {
 /// agent sees the other's choice (`SPEC §8`, simultaneous game).
 pub trait Players {
     fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault>;
+
+    /// Asks every deciding agent of a tick (in role order) and returns the
+    /// answers in the same order. The default calls [`Players::decide`]
+    /// one by one; a host whose agents run in parallel sends every
+    /// observation first and then collects the answers (multi-process).
+    fn decide_all(
+        &mut self,
+        asks: &[(AgentRole, Observation)],
+    ) -> Vec<Result<Proposal, PlayerFault>> {
+        asks.iter()
+            .map(|(role, obs)| self.decide(*role, obs))
+            .collect()
+    }
 }
 
 /// How a game ended (`SPEC §8`).
@@ -391,6 +404,8 @@ impl<'t> Referee<'t> {
         let mut parts: [Option<AgentTick>; MAX_AGENTS] = [None; MAX_AGENTS];
         let mut proposals: [Option<Result<Proposal, PlayerFault>>; MAX_AGENTS] =
             [const { None }; MAX_AGENTS];
+        let mut asks: Vec<(AgentRole, Observation)> = Vec::with_capacity(MAX_AGENTS);
+        let mut asked: Vec<usize> = Vec::with_capacity(MAX_AGENTS);
         for i in 0..MAX_AGENTS {
             let Some(seat) = self.seats[i].as_mut() else {
                 continue;
@@ -425,14 +440,21 @@ impl<'t> Referee<'t> {
                 action: Action::Pause, // replaced below
                 position: seat.tally.position,
             });
-            let answer = players.decide(role, &obs);
-            if let Err(PlayerFault::Lost(why)) = &answer {
-                return Err(RefereeError::Player {
-                    role: role.name(),
-                    fault: PlayerFault::Lost(why.clone()),
-                });
+            asks.push((role, obs));
+            asked.push(i);
+        }
+        // Every observation is built before any agent answers.
+        if !asks.is_empty() {
+            let answers = players.decide_all(&asks);
+            for ((i, (role, _)), answer) in asked.iter().zip(&asks).zip(answers) {
+                if let Err(PlayerFault::Lost(why)) = &answer {
+                    return Err(RefereeError::Player {
+                        role: role.name(),
+                        fault: PlayerFault::Lost(why.clone()),
+                    });
+                }
+                proposals[*i] = Some(answer);
             }
-            proposals[i] = Some(answer);
         }
 
         // Validate and apply every move together.

@@ -2,7 +2,7 @@
 //!
 //! Modes `single` and `pe` play in this process (`--in-process` is the
 //! default until the multi-process layout lands; the flag is accepted).
-//! Learning modes are refused until the learner exists. Everything the
+//! Learning modes load and save value files with `--values`. Everything the
 //! game needs is built and checked before the first tick, so bad input
 //! exits 2 with no output files; `--out` files are encoded in memory and
 //! written together after the game.
@@ -11,7 +11,9 @@ use crate::output::write_all_atomically;
 use crate::scenario_args::ScenarioArgs;
 use anyhow::{Context, Result, bail};
 use peg_supervisor::game::{self, GameOptions, GameReport};
+use peg_supervisor::learning;
 use peg_supervisor::result::GameResult;
+use peg_supervisor::snapshot::{self, SnapshotObserver};
 use peg_viz::Marker;
 use peg_world::Mode;
 use std::fmt::Write as _;
@@ -26,18 +28,26 @@ pub struct RunArgs {
     /// Game mode: single, single-learn, pe or pe-learn (overrides the scenario's).
     #[arg(long, value_name = "MODE")]
     pub mode: Option<Mode>,
-    /// Run every agent inside this process (the only layout for now, so the default).
+    /// Run every agent inside this process (default: one process per role,
+    /// over shared memory; learning modes and --snapshot always run in process).
     #[arg(long)]
     pub in_process: bool,
+    #[command(flatten)]
+    pub layout: crate::layout_args::LayoutArgs,
     /// Folder for result.json, replay.jsonl and map.png.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Print the result object as JSON instead of the summary.
     #[arg(long)]
     pub json: bool,
-    /// Learners' value files (learning modes; not available yet).
+    /// Learning modes: load the learners' value files from DIR (when they
+    /// exist) and save them there after the game.
     #[arg(long, value_name = "DIR")]
     pub values: Option<PathBuf>,
+    /// With --values: start from new random values even if files exist
+    /// (they are replaced after the game).
+    #[arg(long, requires = "values")]
+    pub fresh: bool,
     /// Sleep this long between ticks, for watching a game.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub turn_delay_ms: u64,
@@ -45,9 +55,14 @@ pub struct RunArgs {
     /// short: slower ones are logged, the move still counts.
     #[arg(long, value_name = "N", default_value_t = 2000)]
     pub deadline_ms: u64,
-    /// The game id (names shared-memory services later); a fresh one when absent.
+    /// The game id (names the shared-memory services and the control channel); a fresh one when absent.
     #[arg(long, value_name = "ID")]
     pub game: Option<String>,
+    /// Write snapshot-TICK-ROLE.png into --out: every agent's mental maps
+    /// at tick TICK (1 for the first; repeatable). An agent pausing at TICK
+    /// shows its latest decision before it.
+    #[arg(long, value_name = "TICK")]
+    pub snapshot: Vec<u32>,
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode> {
@@ -57,49 +72,65 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         print!("{}", scenario.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
-    if scenario.mode.learns() {
-        bail!(
-            "{}: mode `{}` needs the R-learner, which is not available yet; \
-             play without learning with --mode {}",
-            r.label,
-            scenario.mode.name(),
-            if scenario.mode.is_pursuit() {
-                "pe"
-            } else {
-                "single"
-            }
-        );
-    }
-    if args.values.is_some() {
+    if args.values.is_some() && !scenario.mode.learns() {
         bail!(
             "--values: value files belong to the learning modes (single-learn, pe-learn), \
              and mode `{}` does not learn",
             scenario.mode.name()
         );
     }
+    if !args.snapshot.is_empty() && args.out.is_none() {
+        bail!("--snapshot: needs --out DIR, the folder the pictures are written to");
+    }
+    if args.snapshot.contains(&0) {
+        bail!("--snapshot: ticks count from 1 (the first tick); 0 is not a tick");
+    }
     if args.deadline_ms == 0 {
         bail!("--deadline-ms: must be at least 1");
     }
     let game_id = match args.game {
-        Some(g) if g.is_empty() || g.contains(['/', '\\']) => {
-            bail!("--game: `{g}` is not a usable id (empty or contains a path separator)")
+        Some(g) => {
+            peg_ipc::check_game_id(&g).context("--game")?;
+            g
         }
-        Some(g) => g,
         None => fresh_game_id(),
     };
 
     // Everything that can be wrong with the input is found here, before
     // the first tick: terrain, positions, fuzzy systems.
     let terrain = peg_world::build_terrain(&scenario, &r.label)?;
+    let digest = terrain.view().digest();
+    let learners = match &args.values {
+        Some(dir) => learning::load(&scenario, &digest, dir, args.fresh)?,
+        None => Vec::new(),
+    };
     let opts = GameOptions {
         record: args.out.is_some(),
         turn_delay: Duration::from_millis(args.turn_delay_ms),
         deadline: Some(Duration::from_millis(args.deadline_ms)),
         game: game_id,
+        learners,
     };
-    let report = game::play(&scenario, &terrain, &r.label, &opts, &mut ())?;
+    let mut snapshots = SnapshotObserver::new(&args.snapshot, &scenario);
+    // Learners and snapshots live in the agents, so those games stay in process.
+    let multi = !args.in_process && !scenario.mode.learns() && args.snapshot.is_empty();
+    let report = if multi {
+        // The fuzzy systems are checked here too, so bad input exits 2
+        // before any process starts.
+        peg_supervisor::InProcess::new(&scenario, terrain.view(), &r.label)?;
+        match crate::layout_args::play(&scenario, &terrain, &r.label, &opts, &args.layout)? {
+            Some(report) => report,
+            None => return Ok(ExitCode::from(130)),
+        }
+    } else {
+        game::play(&scenario, &terrain, &r.label, &opts, &mut snapshots)?
+    };
 
+    if let Some(dir) = &args.values {
+        learning::save(&scenario, &digest, dir, &report.learners)?;
+    }
     let result_json = serde_json::to_string_pretty(&report.result)? + "\n";
+    let mut snapshot_names: Vec<String> = Vec::new();
     if let Some(out) = &args.out {
         let replay = report
             .replay
@@ -107,14 +138,27 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             .context("a recorded game has a replay")?
             .to_jsonl();
         let png = peg_viz::encode_png(&map(&scenario, &terrain, &report))?;
-        write_all_atomically(
-            out,
-            &[
-                ("result.json", result_json.as_bytes()),
-                ("replay.jsonl", &replay),
-                ("map.png", &png),
-            ],
-        )?;
+        let mut pictures = Vec::new();
+        for t in snapshots.taken() {
+            let p = snapshot::picture(t, &scenario, terrain.view(), &r.label);
+            let bytes = peg_viz::encode_png(&peg_viz::snapshot::render(&p))?;
+            pictures.push((snapshot::file_name(t), bytes));
+        }
+        let mut files: Vec<(&str, &[u8])> = vec![
+            ("result.json", result_json.as_bytes()),
+            ("replay.jsonl", &replay),
+            ("map.png", &png),
+        ];
+        files.extend(pictures.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
+        write_all_atomically(out, &files)?;
+        for t in snapshots.missing() {
+            eprintln!(
+                "note: --snapshot {t}: the game ended after {} tick{}; no picture for it",
+                snapshots.played(),
+                if snapshots.played() == 1 { "" } else { "s" }
+            );
+        }
+        snapshot_names = pictures.into_iter().map(|(n, _)| n).collect();
     }
     if args.json {
         print!("{result_json}");
@@ -127,6 +171,9 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
                 out.join("replay.jsonl").display(),
                 out.join("map.png").display()
             );
+            for n in &snapshot_names {
+                println!("wrote {}", out.join(n).display());
+            }
         }
     }
     Ok(ExitCode::SUCCESS)

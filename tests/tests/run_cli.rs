@@ -298,13 +298,13 @@ fn refused(setup: &[(&str, &str)], args: &[&str], needles: &[&str]) {
 fn bad_input_exits_2_and_writes_nothing() {
     refused(&[], &["--preset", "sim99"], &["sim99"]);
     refused(&[], &["--mode", "chess"], &["chess"]);
-    refused(
-        &[],
-        &["--mode", "single-learn"],
-        &["single-learn", "learner"],
-    );
-    refused(&[], &["--preset", "sim10"], &["pe-learn", "learner"]);
     refused(&[], &["--values", "v"], &["--values", "learning"]);
+    refused(&[], &["--fresh"], &["--values"]);
+    refused(
+        &[("rates.toml", "base = \"sim5\"\n[learning]\nalpha = 2.0\n")],
+        &["rates.toml"],
+        &["learning.alpha"],
+    );
     refused(&[], &["--deadline-ms", "0"], &["--deadline-ms"]);
     refused(
         &[("bad.toml", "max_ticks = 0\n")],

@@ -25,11 +25,13 @@ pub mod game;
 pub mod legend;
 pub mod map2d;
 pub mod raster;
+pub mod snapshot;
 pub mod symbol;
 pub mod view3d;
 
 pub use game::game_map;
 pub use map2d::MapOptions;
+pub use snapshot::SnapshotPicture;
 pub use view3d::View3dOptions;
 
 use image::RgbImage;

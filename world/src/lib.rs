@@ -24,3 +24,4 @@ pub mod scenario;
 
 pub use assemble::build_terrain;
 pub use scenario::{Mode, Scenario, ScenarioError};
+pub mod shm;

@@ -77,6 +77,34 @@ pub struct Scenario {
     pub intel: Intel,
     pub fis: FisSettings,
     pub decision: DecisionSettings,
+    pub learning: LearningSettings,
+}
+
+/// R-learning rates (`SPEC §7`), used in the learning modes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LearningSettings {
+    /// Step size of the value update.
+    pub alpha: f64,
+    /// Step size of the average-reward update.
+    pub beta: f64,
+    /// Weight of the violation term in the immediate reward (1 in `SPEC §7`).
+    /// Not in the thesis: with the thesis's 1, learning does not lower
+    /// violations over runs here; docs/learning.md has what 2 does.
+    pub violation_weight: f64,
+    /// Weight of the learning map in pass 2's fusion (0.2 in `SPEC §6.3`).
+    pub map_weight: f64,
+}
+
+impl Default for LearningSettings {
+    fn default() -> Self {
+        LearningSettings {
+            alpha: 0.3,
+            beta: 0.01,
+            violation_weight: 1.0,
+            map_weight: 0.2,
+        }
+    }
 }
 
 /// Settings of the agents' decision (`SPEC §4.1`, `§6.5`, `§6.6`).
@@ -280,6 +308,7 @@ impl Default for Scenario {
             intel: Intel::default(),
             fis: FisSettings::default(),
             decision: DecisionSettings::default(),
+            learning: LearningSettings::default(),
         }
     }
 }
@@ -712,6 +741,17 @@ impl Scenario {
                     g.no_go_fraction + g.slow_go_fraction
                 ),
             );
+        }
+        let l = &self.learning;
+        for (field, v, hi) in [
+            ("learning.alpha", l.alpha, 1.0),
+            ("learning.beta", l.beta, 1.0),
+            ("learning.violation_weight", l.violation_weight, 100.0),
+            ("learning.map_weight", l.map_weight, 10.0),
+        ] {
+            if !(0.0..=hi).contains(&v) {
+                return bad(field, format!("{v} is out of range, expected 0..={hi}"));
+            }
         }
         let d = &self.decision;
         if d.clutter_threshold > 225 {

@@ -1,0 +1,100 @@
+//! `peg ctl`: acts on a running game through its control channel
+//! (CONTRACT: `peg ctl [--game ID] status|restart ROLE|replace ROLE --cmd "..."`).
+//! `status` is answered now; `restart` and `replace` come with the next issue.
+
+use anyhow::{Context, Result, bail};
+use peg_supervisor::processes;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+pub struct CtlArgs {
+    /// The running game (its `peg run --game ID`). When absent, the only
+    /// game running on this machine.
+    #[arg(long, value_name = "ID")]
+    pub game: Option<String>,
+    #[command(subcommand)]
+    pub action: Action,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum Action {
+    /// The game's tick and its processes with PIDs and states.
+    Status {
+        /// Print `{"game", "tick", "processes": [{"role", "pid", "state"}]}`.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Restart an agent process (not available yet).
+    Restart { role: String },
+    /// Replace an agent process by another command (not available yet).
+    Replace {
+        role: String,
+        #[arg(long, value_name = "CMD")]
+        cmd: String,
+    },
+}
+
+pub fn run(args: CtlArgs) -> Result<ExitCode> {
+    let base = std::path::Path::new(peg_ipc::BASE_DIR);
+    let game = match args.game {
+        Some(g) => g,
+        None => only_game(base)?,
+    };
+    match args.action {
+        Action::Status { json } => {
+            let line = processes::ctl_request(&game, base, "status")
+                .with_context(|| format!("game `{game}` is not running on this machine"))?;
+            let v: serde_json::Value = serde_json::from_str(&line)
+                .with_context(|| format!("game `{game}` answered `{}`", line.trim()))?;
+            if let Some(e) = v.get("error") {
+                bail!("game `{game}`: {e}");
+            }
+            if json {
+                println!("{}", serde_json::to_string(&v)?);
+            } else {
+                println!(
+                    "game {} at tick {}",
+                    v["game"].as_str().unwrap_or(&game),
+                    v["tick"]
+                );
+                for p in v["processes"].as_array().into_iter().flatten() {
+                    println!(
+                        "  {:<10} pid {:<8} {}",
+                        p["role"].as_str().unwrap_or("?"),
+                        p["pid"],
+                        p["state"].as_str().unwrap_or("?")
+                    );
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Action::Restart { role } | Action::Replace { role, .. } => {
+            bail!("peg ctl restart/replace {role}: not available yet (only `status`)")
+        }
+    }
+}
+
+/// The id of the one game whose control socket answers, for `peg ctl`
+/// without `--game`.
+fn only_game(base: &std::path::Path) -> Result<String> {
+    let mut games = Vec::new();
+    for e in std::fs::read_dir(base).into_iter().flatten().flatten() {
+        let dir = e.path();
+        if !e.file_name().to_string_lossy().starts_with("peg-") || !dir.join("ctl.sock").exists() {
+            continue;
+        }
+        if let Ok(g) = std::fs::read_to_string(dir.join("owner.game"))
+            && processes::ctl_request(&g, base, "status").is_ok()
+        {
+            games.push(g);
+        }
+    }
+    match games.len() {
+        1 => Ok(games.pop().expect("one")),
+        0 => bail!("no game is running on this machine (name one with --game ID)"),
+        _ => bail!(
+            "several games are running ({}): name one with --game ID",
+            games.join(", ")
+        ),
+    }
+}

@@ -1,0 +1,94 @@
+//! `peg run`'s process-layout options (CONTRACT: `--in-process`,
+//! `--world-cmd`, `--rover-cmd`, `--evader-cmd`, `--pursuer-cmd`) and the
+//! multi-process game they start (`peg_supervisor::processes`).
+
+use anyhow::{Context, Result};
+use peg_supervisor::game::{GameOptions, GameReport};
+use peg_supervisor::processes::{self, Commands, Launch, ProcessError};
+use peg_world::{Scenario, Terrain};
+use std::time::Duration;
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct LayoutArgs {
+    /// The world process's command line (default: `peg-world` beside `peg`);
+    /// `--game ID --scenario FILE` is appended.
+    #[arg(long, value_name = "CMD")]
+    pub world_cmd: Option<String>,
+    /// The rover's command line (default: `peg-agent` beside `peg`);
+    /// `--game ID --role rover` is appended.
+    #[arg(long, value_name = "CMD")]
+    pub rover_cmd: Option<String>,
+    /// The evader's command line (default: `peg-agent` beside `peg`).
+    #[arg(long, value_name = "CMD")]
+    pub evader_cmd: Option<String>,
+    /// The pursuer's command line (default: `peg-agent` beside `peg`).
+    #[arg(long, value_name = "CMD")]
+    pub pursuer_cmd: Option<String>,
+    /// Longest wait for the world's terrain and each agent's hello.
+    #[arg(long, value_name = "MS", default_value_t = 10_000, hide = true)]
+    pub attach_timeout_ms: u64,
+    /// How long the supervisor spins before blocking on the agents' answers.
+    #[arg(long, value_name = "US", default_value_t = 200, hide = true)]
+    pub spin_us: u64,
+}
+
+impl LayoutArgs {
+    pub fn launch(&self, game: &str, deadline: Duration) -> Result<Launch> {
+        let exe = std::env::current_exe().context("finding the peg executable")?;
+        let dir = exe.parent().context("the folder of the peg executable")?;
+        let mut commands = Commands::beside(dir);
+        for (flag, over, slot) in [
+            ("--world-cmd", &self.world_cmd, &mut commands.world),
+            ("--rover-cmd", &self.rover_cmd, &mut commands.rover),
+            ("--evader-cmd", &self.evader_cmd, &mut commands.evader),
+            ("--pursuer-cmd", &self.pursuer_cmd, &mut commands.pursuer),
+        ] {
+            if let Some(line) = over {
+                let words = Commands::split(line);
+                anyhow::ensure!(!words.is_empty(), "{flag}: the command line is empty");
+                *slot = words;
+            }
+        }
+        Ok(Launch {
+            game: game.to_string(),
+            commands,
+            attach_timeout: Duration::from_millis(self.attach_timeout_ms.max(1)),
+            deadline,
+            spin: Duration::from_micros(self.spin_us),
+            base: peg_ipc::BASE_DIR.into(),
+        })
+    }
+}
+
+/// Plays the game one process per role. `None` when SIGINT/SIGTERM
+/// stopped it (the processes are stopped and the services removed).
+pub fn play(
+    scenario: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    layout: &LayoutArgs,
+) -> Result<Option<GameReport>> {
+    peg_ipc::install_stop_signals();
+    let deadline = opts.deadline.unwrap_or(Duration::from_secs(2));
+    let launch = layout.launch(&opts.game, deadline)?;
+    match processes::play_multi(scenario, terrain, label, opts, &launch) {
+        Ok((report, stats)) => {
+            let o = stats.overhead.summary();
+            tracing::info!(
+                overhead_p50_us = o.p50,
+                overhead_p99_us = o.p99,
+                "turn overhead"
+            );
+            Ok(Some(report))
+        }
+        Err(ProcessError::Interrupted) => {
+            eprintln!(
+                "peg: interrupted; game `{}` stopped and cleaned up",
+                opts.game
+            );
+            Ok(None)
+        }
+        Err(e) => Err(e.into()),
+    }
+}

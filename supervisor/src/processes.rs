@@ -1,0 +1,875 @@
+//! The multi-process host (`docs/processes.md`): one process per role,
+//! iceoryx2 shared memory between them, the same [`Referee`] as in process.
+//!
+//! [`MultiProcess::start`] claims the game's iceoryx2 domain (removing what
+//! killed games left), writes the resolved scenario for the world, opens
+//! the supervisor's services, spawns `peg-world`, waits for the terrain,
+//! checks its digest against its own, spawns one `peg-agent` per role and
+//! waits for each hello. Per tick, [`Players::decide_all`] publishes every
+//! observation first, then waits (spin, then block on an event) until all
+//! answers are in or the per-turn deadline passes: a late agent stays put,
+//! counted in `missed_deadlines`. Every wait has a deadline. Dropping the
+//! host stops the processes (stop message, then SIGKILL), reaps them and
+//! removes the domain's files.
+
+use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
+use crate::referee::{PlayerFault, Players, Proposal, Tick};
+use crate::result::DecisionUs;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use peg_agent::{Observation, wire};
+use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
+use peg_world::scenario::AgentRole;
+use peg_world::shm::{
+    self, GameState, MoveMsg, ObsMsg, SchemaError, move_kind, obs_kind, outcome_code, services,
+    world_event,
+};
+use peg_world::{Cell, Scenario, Terrain};
+use std::io::{BufRead, BufReader, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Why a multi-process game could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("cannot start the {role} process `{cmd}`: {source}")]
+    Spawn {
+        role: String,
+        cmd: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the {role} process `{cmd}` exited ({status}) before it attached")]
+    Exited {
+        role: String,
+        cmd: String,
+        status: String,
+    },
+    #[error("the {role} process `{cmd}` did not attach within {ms} ms")]
+    AttachTimeout { role: String, cmd: String, ms: u64 },
+    #[error("the {role} process `{cmd}` (peg-agent {version}): {source}")]
+    Protocol {
+        role: String,
+        cmd: String,
+        version: String,
+        #[source]
+        source: SchemaError,
+    },
+    #[error(
+        "the world's terrain (sha256 {world}) differs from the supervisor's ({ours}): peg and peg-world are different builds"
+    )]
+    TerrainMismatch { world: String, ours: String },
+    #[error("{0}")]
+    Schema(#[from] SchemaError),
+    #[error("interrupted")]
+    Interrupted,
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the command line for the {0} is empty")]
+    EmptyCommand(String),
+    #[error(transparent)]
+    Game(#[from] GameError),
+}
+
+/// The programs to start, each a full command line (program and its own
+/// options); the supervisor appends `--game ID` and the rest.
+#[derive(Debug, Clone)]
+pub struct Commands {
+    pub world: Vec<String>,
+    pub rover: Vec<String>,
+    pub evader: Vec<String>,
+    pub pursuer: Vec<String>,
+}
+
+impl Commands {
+    /// `peg-world` and `peg-agent` from `dir` (normally the folder of `peg`).
+    pub fn beside(dir: &Path) -> Commands {
+        let p = |n: &str| vec![dir.join(n).display().to_string()];
+        Commands {
+            world: p("peg-world"),
+            rover: p("peg-agent"),
+            evader: p("peg-agent"),
+            pursuer: p("peg-agent"),
+        }
+    }
+
+    /// Splits a `--*-cmd` value into words (whitespace, no quoting).
+    pub fn split(line: &str) -> Vec<String> {
+        line.split_whitespace().map(str::to_string).collect()
+    }
+
+    fn agent(&self, role: AgentRole) -> &[String] {
+        match role {
+            AgentRole::Rover => &self.rover,
+            AgentRole::Evader => &self.evader,
+            AgentRole::Pursuer => &self.pursuer,
+        }
+    }
+}
+
+/// How to launch the processes of a game.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    pub game: String,
+    pub commands: Commands,
+    /// Longest wait for the world's terrain and for each agent's hello.
+    pub attach_timeout: Duration,
+    /// The per-turn decision deadline (`--deadline-ms`).
+    pub deadline: Duration,
+    /// How long the supervisor spins (yielding) before blocking on answers.
+    pub spin: Duration,
+    /// Base folder of the iceoryx2 domains (`peg_ipc::BASE_DIR`).
+    pub base: PathBuf,
+}
+
+/// One process of the game, as `peg ctl status` shows it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ProcessInfo {
+    pub role: String,
+    pub pid: u32,
+    pub state: String,
+}
+
+/// What `peg ctl status` answers.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Status {
+    pub game: String,
+    pub tick: u32,
+    pub processes: Vec<ProcessInfo>,
+}
+
+#[derive(Debug)]
+struct Proc {
+    role: String,
+    cmd: String,
+    child: Child,
+    exited: Option<ExitStatus>,
+}
+
+impl Proc {
+    fn poll(&mut self) -> Option<ExitStatus> {
+        if self.exited.is_none() {
+            self.exited = self.child.try_wait().ok().flatten();
+        }
+        self.exited
+    }
+}
+
+/// An agent's seat: its services and its numbers.
+struct Seat {
+    role: AgentRole,
+    obs: Publisher<ipc::Service, ObsMsg, ()>,
+    obs_ready: Notifier<ipc::Service>,
+    moves: Subscriber<ipc::Service, MoveMsg, ()>,
+    /// Index of its process in `procs`.
+    proc: usize,
+    timing: Timing,
+    answer: Option<MoveMsg>,
+}
+
+/// Turn times of a multi-process game (for the benchmark).
+#[derive(Debug, Clone, Default)]
+pub struct TurnStats {
+    /// From the first observation sent to the last answer in.
+    pub turn: Timing,
+    /// Turn time minus the slower agent's own decision time.
+    pub overhead: Timing,
+    /// Each agent's time from its start to the terrain in hand and its
+    /// agent built, as it reports in its hello.
+    pub attach: Vec<(AgentRole, Duration)>,
+}
+
+/// The multi-process host. Field order is drop order: ports, then the
+/// node, then the domain lock (whose drop removes the domain's files).
+pub struct MultiProcess {
+    seats: Vec<Seat>,
+    wake: Listener<ipc::Service>,
+    world: Notifier<ipc::Service>,
+    commit: Publisher<ipc::Service, GameState, ()>,
+    procs: Vec<Proc>,
+    status: Arc<Mutex<Status>>,
+    ctl: Option<CtlServer>,
+    seq: u64,
+    deadline: Duration,
+    spin: Duration,
+    stats: TurnStats,
+    node: Option<Node<ipc::Service>>,
+    domain: Domain,
+    _lock: OwnerLock,
+}
+
+impl std::fmt::Debug for MultiProcess {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MultiProcess")
+            .field("game", &self.domain.game())
+            .field("procs", &self.procs)
+            .finish_non_exhaustive()
+    }
+}
+
+fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
+    move |e| IpcError::iox(what, e)
+}
+
+/// The scenario as the other processes get it: file paths absolute, so
+/// that it means the same whatever their working folder.
+pub fn portable(s: &Scenario) -> Scenario {
+    let mut s = s.clone();
+    let cwd = std::env::current_dir().unwrap_or_default();
+    for p in [
+        &mut s.terrain.dem,
+        &mut s.terrain.regions,
+        &mut s.terrain.obstacles,
+        &mut s.fis.dir,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        *p = std::fs::canonicalize(&*p).unwrap_or_else(|_| cwd.join(&*p));
+    }
+    s
+}
+
+impl MultiProcess {
+    /// Starts the world and the scenario's agents and waits until all are
+    /// attached (see the module doc). `terrain` is the supervisor's own
+    /// build of the scenario's terrain, for the digest check.
+    pub fn start(
+        scenario: &Scenario,
+        terrain: &Terrain,
+        launch: &Launch,
+    ) -> Result<MultiProcess, ProcessError> {
+        let domain = Domain::under(&launch.game, &launch.base)?;
+        for g in peg_ipc::clean_stale_games(&launch.base) {
+            tracing::info!(game = %g, "cleaned up after a killed game");
+        }
+        let lock = domain.claim()?;
+        let scenario_path = domain.root().join("scenario.toml");
+        std::fs::write(&scenario_path, portable(scenario).to_toml()).map_err(|source| {
+            ProcessError::Io {
+                path: scenario_path.clone(),
+                source,
+            }
+        })?;
+        let node = domain.node("supervisor")?;
+        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
+            .listener_builder()
+            .create()
+            .map_err(|e| iox("supervisor listener")(&e))?;
+        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| iox("world notifier")(&e))?;
+        let commit = services::commit(&node, &domain)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| iox("commit publisher")(&e))?;
+        let terrain_sub = services::terrain(&node, &domain)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| iox("terrain subscriber")(&e))?;
+        let agents = scenario
+            .game_agents()
+            .map_err(|(field, message)| GameError::Scenario {
+                label: "scenario".into(),
+                field,
+                message,
+            })?;
+        let status = Arc::new(Mutex::new(Status {
+            game: launch.game.clone(),
+            tick: 0,
+            processes: vec![ProcessInfo {
+                role: "supervisor".into(),
+                pid: std::process::id(),
+                state: "starting".into(),
+            }],
+        }));
+        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone())?;
+        let mut host = MultiProcess {
+            seats: Vec::new(),
+            wake,
+            world,
+            commit,
+            procs: Vec::new(),
+            status,
+            ctl: Some(ctl),
+            seq: 0,
+            deadline: launch.deadline,
+            spin: launch.spin,
+            stats: TurnStats::default(),
+            node: None,
+            domain,
+            _lock: lock,
+        };
+
+        // The world, then its terrain.
+        let scenario_arg = scenario_path.display().to_string();
+        host.spawn(
+            "world",
+            &launch.commands.world,
+            &["--game", &launch.game, "--scenario", &scenario_arg],
+        )?;
+        let attach_deadline = Instant::now() + launch.attach_timeout;
+        wait_attach(
+            &host.wake,
+            &mut host.procs,
+            0,
+            attach_deadline,
+            launch,
+            || terrain_sub.has_samples().unwrap_or(false),
+        )?;
+        let sample = terrain_sub
+            .receive()
+            .map_err(|e| iox("terrain receive")(&e))?
+            .expect("has_samples said so");
+        shm::check_protocol(sample.user_header().protocol)?;
+        let ours = terrain.view().digest();
+        let theirs = sample.user_header().digest_str().to_string();
+        if theirs != ours {
+            return Err(ProcessError::TerrainMismatch {
+                world: theirs,
+                ours,
+            });
+        }
+        drop(sample);
+        drop(terrain_sub);
+        host.set_state(0, "running");
+
+        // The agents, then their hellos.
+        for a in &agents {
+            let role = a.role.name();
+            let obs = services::obs(&node, &host.domain, role)?
+                .publisher_builder()
+                .create()
+                .map_err(|e| iox("observation publisher")(&e))?;
+            let obs_ready = services::event(&node, &host.domain, &shm::obs_service(role))?
+                .notifier_builder()
+                .create()
+                .map_err(|e| iox("observation notifier")(&e))?;
+            let moves = services::moves(&node, &host.domain, role)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("move subscriber")(&e))?;
+            let proc = host.spawn(
+                role,
+                launch.commands.agent(a.role),
+                &["--game", &launch.game, "--role", role],
+            )?;
+            host.seats.push(Seat {
+                role: a.role,
+                obs,
+                obs_ready,
+                moves,
+                proc,
+                timing: Timing::default(),
+                answer: None,
+            });
+        }
+        for i in 0..host.seats.len() {
+            let proc = host.seats[i].proc;
+            let mut hello = None;
+            let moves = &host.seats[i].moves;
+            let mut bad = None;
+            let ready = || {
+                while let Ok(Some(m)) = moves.receive() {
+                    if m.kind == move_kind::HELLO {
+                        hello = Some(*m);
+                    } else {
+                        bad = Some(*m);
+                    }
+                }
+                hello.is_some() || bad.is_some()
+            };
+            wait_attach(
+                &host.wake,
+                &mut host.procs,
+                proc,
+                attach_deadline,
+                launch,
+                ready,
+            )?;
+            let p = &host.procs[proc];
+            let m = hello.or(bad).expect("ready means a message");
+            if let Err(source) = shm::check_protocol(m.protocol) {
+                return Err(ProcessError::Protocol {
+                    role: p.role.clone(),
+                    cmd: p.cmd.clone(),
+                    version: shm::version_str(&m.version),
+                    source,
+                });
+            }
+            host.stats
+                .attach
+                .push((host.seats[i].role, Duration::from_nanos(m.decision_ns)));
+            host.set_state(proc, "running");
+        }
+        host.set_state_supervisor("running");
+        host.node = Some(node);
+        Ok(host)
+    }
+
+    fn spawn(
+        &mut self,
+        role: &str,
+        argv: &[String],
+        extra: &[&str],
+    ) -> Result<usize, ProcessError> {
+        let (prog, own) = argv
+            .split_first()
+            .ok_or_else(|| ProcessError::EmptyCommand(role.to_string()))?;
+        let cmd_line = argv.join(" ");
+        let mut cmd = Command::new(prog);
+        cmd.args(own)
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null());
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: only async-signal-safe calls between fork and exec.
+        unsafe {
+            cmd.pre_exec(move || {
+                // Own process group: a terminal's Ctrl-C goes to `peg`
+                // alone, which stops the game in order.
+                libc::setpgid(0, 0);
+                // Die with the supervisor, even when it is SIGKILLed.
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                if libc::getppid() != parent {
+                    libc::_exit(1);
+                }
+                Ok(())
+            });
+        }
+        let child = cmd.spawn().map_err(|source| ProcessError::Spawn {
+            role: role.to_string(),
+            cmd: cmd_line.clone(),
+            source,
+        })?;
+        tracing::info!(role, pid = child.id(), cmd = %cmd_line, "started");
+        let pid = child.id();
+        self.procs.push(Proc {
+            role: role.to_string(),
+            cmd: cmd_line,
+            child,
+            exited: None,
+        });
+        self.status
+            .lock()
+            .expect("status lock")
+            .processes
+            .push(ProcessInfo {
+                role: role.to_string(),
+                pid,
+                state: "starting".into(),
+            });
+        Ok(self.procs.len() - 1)
+    }
+
+    fn set_state(&self, proc: usize, state: &str) {
+        if let Some(p) = self
+            .status
+            .lock()
+            .expect("status lock")
+            .processes
+            .get_mut(proc + 1)
+        {
+            p.state = state.to_string();
+        }
+    }
+
+    fn set_state_supervisor(&self, state: &str) {
+        self.status.lock().expect("status lock").processes[0].state = state.to_string();
+    }
+
+    /// Turn and overhead times so far.
+    pub fn stats(&self) -> &TurnStats {
+        &self.stats
+    }
+
+    /// The processes and their states (what `peg ctl status` shows).
+    pub fn status(&self) -> Status {
+        self.status.lock().expect("status lock").clone()
+    }
+
+    /// Stops every process: a stop message first, SIGKILL after `grace`;
+    /// every child is reaped.
+    pub fn shutdown(&mut self, grace: Duration) {
+        for s in &self.seats {
+            let stop = ObsMsg {
+                protocol: shm::PROTOCOL,
+                kind: obs_kind::STOP,
+                seq: u64::MAX,
+                ..ObsMsg::default()
+            };
+            let _ = s.obs.send_copy(stop);
+            let _ = s.obs_ready.notify();
+        }
+        let _ = self
+            .world
+            .notify_with_custom_event_id(EventId::new(world_event::STOP));
+        let until = Instant::now() + grace;
+        while Instant::now() < until && self.procs.iter_mut().any(|p| p.poll().is_none()) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        for p in &mut self.procs {
+            if p.poll().is_none() {
+                tracing::warn!(role = %p.role, "did not stop in time: killed");
+                let _ = p.child.kill();
+                p.exited = p.child.wait().ok();
+            }
+        }
+        let statuses: Vec<String> = self
+            .procs
+            .iter()
+            .map(|p| {
+                p.exited
+                    .map_or("killed".into(), |s| format!("exited ({s})"))
+            })
+            .collect();
+        for (i, s) in statuses.iter().enumerate() {
+            self.set_state(i, s);
+        }
+        if let Some(c) = self.ctl.take() {
+            c.stop();
+        }
+    }
+}
+
+/// Waits until `ready`, failing when process `proc` (or any other)
+/// exits first, the deadline passes, or a stop signal comes.
+fn wait_attach(
+    wake: &Listener<ipc::Service>,
+    procs: &mut [Proc],
+    proc: usize,
+    deadline: Instant,
+    launch: &Launch,
+    ready: impl FnMut() -> bool,
+) -> Result<(), ProcessError> {
+    let mut dead = None;
+    let got = wait_for(wake, deadline, Duration::ZERO, ready, || {
+        for (i, p) in procs.iter_mut().enumerate() {
+            if let Some(st) = p.poll() {
+                dead = Some((i, st));
+                return true;
+            }
+        }
+        false
+    })?;
+    match got {
+        Waited::Ready => Ok(()),
+        Waited::TimedOut => {
+            let p = &procs[proc];
+            Err(ProcessError::AttachTimeout {
+                role: p.role.clone(),
+                cmd: p.cmd.clone(),
+                ms: launch.attach_timeout.as_millis() as u64,
+            })
+        }
+        Waited::Stopped => match dead {
+            Some((i, st)) => {
+                let p = &procs[i];
+                Err(ProcessError::Exited {
+                    role: p.role.clone(),
+                    cmd: p.cmd.clone(),
+                    status: st.to_string(),
+                })
+            }
+            None => Err(ProcessError::Interrupted),
+        },
+    }
+}
+
+impl Drop for MultiProcess {
+    fn drop(&mut self) {
+        self.shutdown(Duration::from_secs(2));
+        // Ports, then the node, go before the domain lock removes the files.
+        self.seats.clear();
+        self.node = None;
+    }
+}
+
+impl Players for MultiProcess {
+    fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
+        self.decide_all(&[(role, *obs)])
+            .pop()
+            .unwrap_or_else(|| Err(PlayerFault::Lost("no answer".into())))
+    }
+
+    fn decide_all(
+        &mut self,
+        asks: &[(AgentRole, Observation)],
+    ) -> Vec<Result<Proposal, PlayerFault>> {
+        self.seq += 1;
+        let seq = self.seq;
+        let mut idx = Vec::with_capacity(asks.len());
+        let sent = Instant::now();
+        for (role, obs) in asks {
+            let Some(i) = self.seats.iter().position(|s| s.role == *role) else {
+                return asks
+                    .iter()
+                    .map(|_| {
+                        Err(PlayerFault::Lost(format!(
+                            "no {} in this game",
+                            role.name()
+                        )))
+                    })
+                    .collect();
+            };
+            let s = &mut self.seats[i];
+            s.answer = None;
+            if let Err(e) = s
+                .obs
+                .send_copy(wire::obs_msg(obs, seq))
+                .map(|_| s.obs_ready.notify())
+            {
+                return asks
+                    .iter()
+                    .map(|_| Err(PlayerFault::Lost(format!("observation not sent: {e:?}"))))
+                    .collect();
+            }
+            idx.push(i);
+        }
+        let proc_of: Vec<usize> = idx.iter().map(|&i| self.seats[i].proc).collect();
+        let seats = &mut self.seats;
+        let procs = &mut self.procs;
+        let ready = || {
+            let mut all = true;
+            for &i in &idx {
+                let s = &mut seats[i];
+                while let Ok(Some(m)) = s.moves.receive() {
+                    // Late answers to earlier ticks are dropped.
+                    if m.seq == seq && m.kind == move_kind::MOVE {
+                        s.answer = Some(*m);
+                    }
+                }
+                all &= s.answer.is_some();
+            }
+            all
+        };
+        let give_up = || proc_of.iter().any(|&p| procs[p].poll().is_some());
+        let waited = wait_for(&self.wake, sent + self.deadline, self.spin, ready, give_up);
+        let turn = sent.elapsed();
+        let mut slowest = 0u64;
+        let mut all_in = true;
+        let mut out = Vec::with_capacity(idx.len());
+        for &i in &idx {
+            let s = &mut self.seats[i];
+            let answer = match s.answer.take() {
+                Some(m) => match wire::answer(&m) {
+                    Ok(a) => {
+                        slowest = slowest.max(a.decision_ns);
+                        s.timing.record(Duration::from_nanos(a.decision_ns.max(1)));
+                        Ok(Proposal {
+                            target: a.target,
+                            kind: a.kind,
+                            violations: a.violations,
+                            delay_high: a.delay_high,
+                        })
+                    }
+                    Err(e) => Err(PlayerFault::Lost(format!("sent a bad answer: {e}"))),
+                },
+                None => {
+                    all_in = false;
+                    let p = &mut self.procs[s.proc];
+                    if let Some(st) = p.poll() {
+                        Err(PlayerFault::Lost(format!("process exited ({st})")))
+                    } else if peg_ipc::stop_requested() {
+                        Err(PlayerFault::Lost("interrupted".into()))
+                    } else if let Err(e) = &waited {
+                        Err(PlayerFault::Lost(format!("wait failed: {e}")))
+                    } else {
+                        tracing::warn!(role = s.role.name(), seq, "missed the deadline");
+                        Err(PlayerFault::Missed)
+                    }
+                }
+            };
+            out.push(answer);
+        }
+        if all_in {
+            self.stats.turn.record(turn);
+            self.stats
+                .overhead
+                .record(turn.saturating_sub(Duration::from_nanos(slowest)));
+        }
+        out
+    }
+}
+
+impl Host for MultiProcess {
+    fn decision_us(&self, role: AgentRole) -> DecisionUs {
+        self.seats
+            .iter()
+            .find(|s| s.role == role)
+            .map(|s| s.timing.summary())
+            .unwrap_or_default()
+    }
+
+    fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
+        let mut st = GameState {
+            protocol: shm::PROTOCOL,
+            tick: tick.tick,
+            outcome: match tick.outcome {
+                None => outcome_code::RUNNING,
+                Some(crate::Outcome::Captured) => outcome_code::CAPTURED,
+                Some(crate::Outcome::Reached) => outcome_code::REACHED,
+                Some(crate::Outcome::Timeout) => outcome_code::TIMEOUT,
+                Some(crate::Outcome::Stuck) => outcome_code::STUCK,
+            },
+            ..GameState::default()
+        };
+        for a in tick.agents() {
+            let r = match a.role {
+                AgentRole::Rover => 0,
+                AgentRole::Evader => 1,
+                AgentRole::Pursuer => 2,
+            };
+            st.present |= 1 << r;
+            st.cells[r] = [a.position.x, a.position.y];
+        }
+        // The world is off the turn's critical path: a failed commit is
+        // logged, never fatal to the game.
+        if let Err(e) = self.commit.send_copy(st) {
+            tracing::warn!(error = ?e, "commit not sent to the world");
+        } else {
+            let _ = self
+                .world
+                .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
+        }
+        self.status.lock().expect("status lock").tick = tick.tick;
+        Ok(())
+    }
+}
+
+/// Plays a whole game in the multi-process layout: the same loop as
+/// [`crate::game::play`], over a [`MultiProcess`] host. Returns the report
+/// and the turn times.
+pub fn play_multi(
+    scenario: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    launch: &Launch,
+) -> Result<(GameReport, TurnStats), ProcessError> {
+    let view = terrain.view();
+    let referee = referee_for(scenario, view, label)?;
+    let mut host = MultiProcess::start(scenario, terrain, launch)?;
+    let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
+    let stats = host.stats().clone();
+    host.shutdown(Duration::from_secs(2));
+    drop(host);
+    match report {
+        Ok(r) => Ok((r, stats)),
+        Err(_) if peg_ipc::stop_requested() => Err(ProcessError::Interrupted),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// The control channel of a running game: a Unix socket in the game's
+/// domain folder answering one-line requests (`status`) with one JSON line.
+struct CtlServer {
+    path: PathBuf,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl CtlServer {
+    fn start(path: &Path, status: Arc<Mutex<Status>>) -> Result<CtlServer, ProcessError> {
+        let _ = std::fs::remove_file(path);
+        let listener = UnixListener::bind(path).map_err(|source| ProcessError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("peg-ctl".into())
+            .spawn(move || {
+                for conn in listener.incoming() {
+                    if flag.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    if let Ok(c) = conn {
+                        let _ = serve(c, &status);
+                    }
+                }
+            })
+            .map_err(|source| ProcessError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(CtlServer {
+            path: path.to_path_buf(),
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    fn stop(mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        // Wake the accept.
+        let _ = UnixStream::connect(&self.path);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+fn serve(c: UnixStream, status: &Mutex<Status>) -> std::io::Result<()> {
+    c.set_read_timeout(Some(Duration::from_secs(2)))?;
+    c.set_write_timeout(Some(Duration::from_secs(2)))?;
+    let mut line = String::new();
+    BufReader::new(&c).read_line(&mut line)?;
+    let reply = match line.trim() {
+        "status" => serde_json::to_string(&*status.lock().expect("status lock"))
+            .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}")),
+        other => serde_json::json!({
+            "error": format!("`{other}` is not available yet (only `status`)")
+        })
+        .to_string(),
+    };
+    let mut w = &c;
+    w.write_all(reply.as_bytes())?;
+    w.write_all(b"\n")
+}
+
+/// Asks the running game `game` (domains under `base`) one control request.
+pub fn ctl_request(game: &str, base: &Path, request: &str) -> Result<String, ProcessError> {
+    let domain = Domain::under(game, base)?;
+    let path = domain.ctl_socket();
+    let io = |source| ProcessError::Io {
+        path: path.clone(),
+        source,
+    };
+    let c = UnixStream::connect(&path).map_err(io)?;
+    c.set_read_timeout(Some(Duration::from_secs(5)))
+        .map_err(io)?;
+    let mut w = &c;
+    w.write_all(request.as_bytes()).map_err(io)?;
+    w.write_all(b"\n").map_err(io)?;
+    let mut line = String::new();
+    BufReader::new(&c).read_line(&mut line).map_err(io)?;
+    Ok(line)
+}
+
+/// The final cells by role, for tests of the state service.
+pub fn cell_of(st: &GameState, role: AgentRole) -> Option<Cell> {
+    let r = match role {
+        AgentRole::Rover => 0,
+        AgentRole::Evader => 1,
+        AgentRole::Pursuer => 2,
+    };
+    (st.present & (1 << r) != 0).then(|| Cell::new(st.cells[r][0], st.cells[r][1]))
+}

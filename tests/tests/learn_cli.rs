@@ -1,0 +1,133 @@
+//! End-to-end: learning across runs (issue 5): `peg learn` equals the same
+//! runs made one `peg run --values` at a time (the saved values are the
+//! whole state), equal games write equal value files, and damaged or
+//! mismatched value files are refused (exit 2) without being overwritten.
+
+use peg_tests::{peg, stderr, stdout};
+use serde_json::Value;
+use std::path::Path;
+
+fn json(o: &std::process::Output) -> Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn hash(v: &Value) -> String {
+    v["trajectory_hash"].as_str().unwrap().to_string()
+}
+
+#[test]
+fn learn_equals_runs_that_load_the_saved_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let learned = json(&peg(
+        &["learn", "--preset", "sim5", "--runs", "3", "--json"],
+        d,
+    ));
+    let runs = learned["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    let mut hashes = Vec::new();
+    for _ in 0..3 {
+        let one = json(&peg(
+            &[
+                "run",
+                "--preset",
+                "sim5",
+                "--in-process",
+                "--values",
+                "v",
+                "--json",
+            ],
+            d,
+        ));
+        hashes.push(hash(&one));
+    }
+    let learned_hashes: Vec<String> = runs.iter().map(hash).collect();
+    assert_eq!(
+        learned_hashes, hashes,
+        "run by run, across process restarts"
+    );
+    assert_ne!(hashes[0], hashes[1], "the learner changed the second game");
+    // The same learning again writes the same bytes.
+    let again = json(&peg(
+        &[
+            "learn", "--preset", "sim5", "--runs", "3", "--values", "w", "--json",
+        ],
+        d,
+    ));
+    assert_eq!(again["runs"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        std::fs::read(d.join("v/rover.values")).unwrap(),
+        std::fs::read(d.join("w/rover.values")).unwrap()
+    );
+}
+
+fn refused(dir: &Path, args: &[&str], needle: &str) {
+    let before = std::fs::read(dir.join("v/rover.values")).unwrap();
+    let o = peg(args, dir);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    assert!(
+        stderr(&o).contains(needle),
+        "{args:?}: expected {needle:?} in {}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read(dir.join("v/rover.values")).unwrap(),
+        before,
+        "the file was overwritten"
+    );
+}
+
+#[test]
+fn bad_value_files_are_refused_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = ["run", "--preset", "sim5", "--in-process", "--values", "v"];
+    assert!(peg(&run, d).status.success());
+    let file = d.join("v/rover.values");
+    let good = std::fs::read(&file).unwrap();
+    // Another scenario: the same values for sim6.
+    refused(
+        d,
+        &["run", "--preset", "sim6", "--in-process", "--values", "v"],
+        "another scenario",
+    );
+    // Other rates.
+    std::fs::write(
+        d.join("rates.toml"),
+        "base = \"sim5\"\n[learning]\nalpha = 0.5\n",
+    )
+    .unwrap();
+    refused(
+        d,
+        &["run", "rates.toml", "--in-process", "--values", "v"],
+        "alpha",
+    );
+    // Damaged: one byte flipped in the middle.
+    let mut bad = good.clone();
+    bad[good.len() / 2] ^= 0x40;
+    std::fs::write(&file, &bad).unwrap();
+    refused(d, &run, "checksum");
+    // Truncated.
+    std::fs::write(&file, &good[..good.len() - 10]).unwrap();
+    refused(d, &run, "truncated");
+    // Not a value file at all.
+    std::fs::write(&file, b"hello").unwrap();
+    refused(d, &run, "not a peg value file");
+    // --fresh starts over on purpose and replaces it.
+    let o = peg(
+        &[
+            "run",
+            "--preset",
+            "sim5",
+            "--in-process",
+            "--values",
+            "v",
+            "--fresh",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&file).unwrap().len(), good.len());
+    let _ = stdout(&o);
+}

@@ -1,0 +1,128 @@
+//! Speed of the multi-process layout against in-process (not a pass/fail
+//! test: it prints figures). Run in release:
+//!
+//! ```text
+//! cargo build --release --workspace
+//! cargo test --release -p peg-tests --test multiprocess_bench -- --ignored --nocapture
+//! ```
+//!
+//! Prints: wall time of the same games in both layouts; per-turn overhead
+//! (turn time minus the slower agent's decision time) p50/p99; an agent's
+//! attach time and private memory on a 300 x 300 and a 3000 x 3000 terrain.
+
+use peg_supervisor::game::{self, GameOptions};
+use peg_supervisor::processes::{Commands, Launch, MultiProcess, play_multi};
+use peg_supervisor::referee::Players;
+use peg_tests::bin;
+use peg_world::{Scenario, build_terrain};
+use std::time::{Duration, Instant};
+
+fn launch(game: &str) -> Launch {
+    let agent = bin("peg-agent").display().to_string();
+    Launch {
+        game: game.to_string(),
+        commands: Commands {
+            world: vec![bin("peg-world").display().to_string()],
+            rover: vec![agent.clone()],
+            evader: vec![agent.clone()],
+            pursuer: vec![agent],
+        },
+        attach_timeout: Duration::from_secs(60),
+        deadline: Duration::from_secs(2),
+        spin: Duration::from_micros(200),
+        base: peg_ipc::BASE_DIR.into(),
+    }
+}
+
+/// Private (not shared) resident memory of a process, in KiB.
+fn private_kib(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup")).unwrap_or_default();
+    s.lines()
+        .filter(|l| l.starts_with("Private_Clean:") || l.starts_with("Private_Dirty:"))
+        .filter_map(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+        .sum()
+}
+
+#[test]
+#[ignore = "benchmark: run with --ignored --nocapture, in release"]
+fn layouts() {
+    let games = 10u64;
+    let mut multi_wall = Duration::ZERO;
+    let mut in_wall = Duration::ZERO;
+    let mut overhead = peg_supervisor::game::Timing::default();
+    let mut turns = 0u64;
+    for seed in 1..=games {
+        let mut s = Scenario::default();
+        s.seed = seed;
+        let t = build_terrain(&s, "bench").unwrap();
+        let opts = GameOptions {
+            game: format!("bench-{}-{seed}", std::process::id()),
+            deadline: Some(Duration::from_secs(2)),
+            ..GameOptions::default()
+        };
+        let started = Instant::now();
+        let a = game::play(&s, &t, "bench", &opts, &mut ()).unwrap();
+        in_wall += started.elapsed();
+        let started = Instant::now();
+        let (b, stats) = play_multi(&s, &t, "bench", &opts, &launch(&opts.game)).unwrap();
+        multi_wall += started.elapsed();
+        assert_eq!(a.result.trajectory_hash, b.result.trajectory_hash);
+        turns += u64::from(b.result.ticks);
+        overhead = stats.overhead.clone();
+        let o = overhead.summary();
+        println!(
+            "seed {seed}: {} ticks, overhead p50 {:.1} us p99 {:.1} us",
+            b.result.ticks, o.p50, o.p99
+        );
+    }
+    let _ = overhead;
+    println!(
+        "wall time for {games} games ({turns} turns, process start included): multi-process {:.3} s, in process {:.3} s",
+        multi_wall.as_secs_f64(),
+        in_wall.as_secs_f64()
+    );
+
+    for side in [300u32, 3000] {
+        let mut s = Scenario::default();
+        s.terrain.width = side;
+        s.terrain.height = side;
+        s.max_ticks = 50;
+        let t = build_terrain(&s, "bench").unwrap();
+        let game = format!("bench-attach-{}-{side}", std::process::id());
+        let mut host = MultiProcess::start(&s, &t, &launch(&game)).unwrap();
+        let status = host.status();
+        let mem: Vec<String> = status
+            .processes
+            .iter()
+            .filter(|p| p.role == "evader" || p.role == "pursuer")
+            .map(|p| format!("{} {} KiB", p.role, private_kib(p.pid)))
+            .collect();
+        let attach: Vec<String> = host
+            .stats()
+            .attach
+            .iter()
+            .map(|(r, d)| format!("{} {:.2} ms", r.name(), d.as_secs_f64() * 1e3))
+            .collect();
+        // A few turns so that the agents have read their windows.
+        let obs = peg_agent::Observation {
+            tick: 0,
+            position: s.game_agents().unwrap()[0].start,
+            destination: None,
+            opponent: peg_agent::Intel::None,
+        };
+        let _ = host.decide_all(&[(peg_world::scenario::AgentRole::Evader, obs)]);
+        let mem_after: Vec<String> = status
+            .processes
+            .iter()
+            .filter(|p| p.role == "evader")
+            .map(|p| format!("{} {} KiB", p.role, private_kib(p.pid)))
+            .collect();
+        println!(
+            "{side} x {side}: attach {}; private memory {} (after a decision: {})",
+            attach.join(", "),
+            mem.join(", "),
+            mem_after.join(", ")
+        );
+        drop(host);
+    }
+}

@@ -1,0 +1,173 @@
+//! `peg-world`: the world process of a multi-process game
+//! (`docs/processes.md`). Started by `peg run`, which appends
+//! `--game ID --scenario FILE`.
+//!
+//! It builds the terrain of the resolved scenario, publishes it once in
+//! shared memory (layers and scenario TOML in one sample, history 1), and
+//! from then on only wakes when asked: an attaching subscriber's request
+//! (delivering the history to it), a committed tick from the supervisor
+//! (republished as the authoritative game state), or stop.
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use peg_ipc::Domain;
+use peg_world::shm::{self, TerrainHeader, services, supervisor_event, world_event};
+use peg_world::{Scenario, build_terrain};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Parser)]
+#[command(name = "peg-world", version, about = "The world process of a peg game")]
+struct Args {
+    /// The game to join (names the shared-memory domain).
+    #[arg(long, value_name = "ID")]
+    game: String,
+    /// The resolved scenario (TOML), as `peg run` wrote it.
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+    /// Exit when no supervisor event came for this long.
+    #[arg(long, value_name = "S", default_value_t = 3600)]
+    idle_timeout_s: u64,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("peg-world: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<()> {
+    peg_ipc::install_stop_signals();
+    let domain = Domain::new(&args.game)?;
+    let label = args.scenario.display().to_string();
+    let scenario = Scenario::load(&args.scenario)?;
+    let text =
+        std::fs::read_to_string(&args.scenario).with_context(|| format!("reading {label}"))?;
+    let started = Instant::now();
+    let terrain = build_terrain(&scenario, &label)?;
+    let view = terrain.view();
+    tracing::info!(
+        width = view.width(),
+        height = view.height(),
+        ms = started.elapsed().as_millis() as u64,
+        "terrain built"
+    );
+
+    let node = domain.node("world")?;
+    let terrain_svc = services::terrain(&node, &domain)?;
+    let len = shm::terrain_len(view.heights().len(), text.len());
+    let publisher = terrain_svc
+        .publisher_builder()
+        .initial_max_slice_len(len)
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("terrain publisher", e))?;
+    let mut digest = [0u8; 64];
+    digest.copy_from_slice(view.digest().as_bytes());
+    let mut sample = publisher
+        .loan_slice_uninit(len)
+        .map_err(|e| peg_ipc::IpcError::iox("terrain sample", e))?;
+    *sample.user_header_mut() = TerrainHeader {
+        protocol: shm::PROTOCOL,
+        width: view.width(),
+        height: view.height(),
+        scenario_len: u32::try_from(text.len()).context("scenario too long")?,
+        digest,
+    };
+    // Write the bytes in place: no terrain-sized temporary.
+    let out = sample.payload_mut();
+    // SAFETY: `MaybeUninit<u8>` and `u8` have the same layout; every byte
+    // is written by `write_terrain` before `assume_init`.
+    let bytes = unsafe { std::slice::from_raw_parts_mut(out.as_mut_ptr().cast::<u8>(), out.len()) };
+    shm::write_terrain(view, &text, bytes);
+    // SAFETY: fully initialised above.
+    let sample = unsafe { sample.assume_init() };
+    sample
+        .send()
+        .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
+    drop(terrain);
+
+    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("terrain notifier", e))?;
+    let wake = services::event(&node, &domain, shm::WORLD_EVENTS)?
+        .listener_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
+    let commits = services::commit(&node, &domain)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("commit subscriber", e))?;
+    let state = services::state(&node, &domain)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("state publisher", e))?;
+    let supervisor = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("supervisor notifier", e))?;
+    supervisor
+        .notify_with_custom_event_id(EventId::new(supervisor_event::WORLD_READY))
+        .map_err(|e| peg_ipc::IpcError::iox("world ready", e))?;
+    tracing::info!(game = %args.game, bytes = len, "terrain published");
+
+    let idle = Duration::from_secs(args.idle_timeout_s);
+    let mut last = Instant::now();
+    loop {
+        let mut stop = false;
+        let mut woke = false;
+        wake.timed_wait(
+            |a| {
+                woke = true;
+                stop |= a.id.as_value() == world_event::STOP;
+            },
+            peg_ipc::WAIT_SLICE,
+        )
+        .or_else(|e| {
+            if peg_ipc::stop_requested() {
+                Ok(0)
+            } else {
+                Err(peg_ipc::IpcError::iox("world wait", e))
+            }
+        })?;
+        if stop || peg_ipc::stop_requested() {
+            tracing::info!("stop");
+            return Ok(());
+        }
+        if woke {
+            last = Instant::now();
+            // Attach requests: hand the history (the terrain) to new
+            // subscribers, then wake them.
+            publisher
+                .update_connections()
+                .map_err(|e| peg_ipc::IpcError::iox("terrain connections", e))?;
+            terrain_ready
+                .notify()
+                .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
+            while let Some(c) = commits
+                .receive()
+                .map_err(|e| peg_ipc::IpcError::iox("commit receive", e))?
+            {
+                shm::check_protocol(c.protocol)?;
+                state
+                    .send_copy(*c)
+                    .map_err(|e| peg_ipc::IpcError::iox("state send", e))?;
+            }
+        } else if last.elapsed() > idle {
+            bail!("no word from the supervisor for {} s", args.idle_timeout_s);
+        }
+    }
+}
