@@ -550,7 +550,9 @@ impl Agent {
         snap: Option<&mut Snapshot>,
     ) -> Decision {
         let (mix, prob) = self.probability(pos, aim.target, aim.opponent);
-        let fused = prob.map(|p| {
+        // SPEC §6.5: the evader with pursuer intel scores neighbours on the
+        // fused direction/probability map instead of plain distance.
+        let maps = prob.map(|p| {
             let mut d = [0.0; CELLS];
             maps::add_direction(&mut d, pos.bearing_to(aim.target));
             Maps {
@@ -558,11 +560,13 @@ impl Agent {
                 probability: Some(p),
                 ..Maps::default()
             }
-            .fuse(mix, self.cfg.learning_tuning.map_weight)
         });
-        if let (Some(s), Some(f)) = (snap, fused) {
+        let fused = maps
+            .as_ref()
+            .map(|m| m.fuse(mix, self.cfg.learning_tuning.map_weight));
+        if let (Some(s), Some(m), Some(f)) = (snap, maps, fused) {
             s.pass2 = Some(PassSnapshot {
-                maps: Maps::default(),
+                maps: m,
                 fused: f,
                 forbidden: self.forbidden_mask(pos, w),
                 target: aim.target,

@@ -157,7 +157,21 @@ fn agent(s: &Scenario, role: AgentRole) -> Agent {
 
 #[test]
 fn a_rover_allocates_only_when_its_memory_grows() {
-    let (s, t) = setup(Mode::Single);
+    rover_walk(Mode::Single, "rover");
+}
+
+/// The same with R-learning on (`single-learn`): the learner's update
+/// runs inside the decision. Ignored for now: `peg_learner::reward::rank_reward`
+/// collects its ranking into a fresh `Vec` on every call, two allocations
+/// per decision (docs/performance.md); un-ignore once it ranks in place.
+#[test]
+#[ignore = "rank_reward allocates on every decision (docs/performance.md)"]
+fn a_learning_rover_allocates_only_when_its_memory_grows() {
+    rover_walk(Mode::SingleLearn, "learning rover");
+}
+
+fn rover_walk(mode: Mode, what: &str) {
+    let (s, t) = setup(mode);
     let view = t.view();
     let a = s.game_agents().unwrap()[0];
     let mut rover = agent(&s, AgentRole::Rover);
@@ -180,7 +194,7 @@ fn a_rover_allocates_only_when_its_memory_grows() {
         pos = pos.step(m);
         assert!(view.is_enterable(pos), "decision {i} moved onto {pos}");
     }
-    tally.check("rover");
+    tally.check(what);
 }
 
 /// Evader and pursuer step together, each told of the other as the

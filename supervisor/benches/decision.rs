@@ -2,15 +2,19 @@
 //!
 //! `cargo bench -p peg-supervisor --bench decision`
 //!
-//! 1. Records real games: the default scenario in mode `pe` for a few
-//!    seeds and in mode `single`, played by the [`Referee`] with a host
+//! 1. Records real games: the default scenario in modes `pe` and `single`,
+//!    seeds 1..5, played by the [`Referee`] with a host
 //!    that keeps every observation each agent was given.
 //! 2. Replays each agent's observations into a fresh agent (same config,
 //!    fresh network), which rebuilds the agent's memory exactly as in the
 //!    game (a decision is a pure function of observation, window, memory
 //!    and stream; the replay checks that every decision comes out the
-//!    same). Every decision is timed on its own into an hdrhistogram per
-//!    role, and a table of p50 / p90 / p99 / max (µs) is printed.
+//!    same). Every decision is timed on its own into hdrhistograms, and
+//!    tables of p50 / p90 / p99 / max (µs) are printed: per role over every
+//!    timed decision; per role over the fastest replay of each decision
+//!    (the machine's noise removed); and that by step kind and by obstacles
+//!    in the 9 x 9. Then the cost of the decision's parts (maps, zone
+//!    observation, each fuzzy system).
 //! 3. Criterion then measures the mean decision time per role on the same
 //!    replays (one criterion iteration = one decision; the fresh agent
 //!    built at the start of each replay is not timed).

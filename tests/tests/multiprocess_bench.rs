@@ -49,11 +49,12 @@ fn layouts() {
     let games = 10u64;
     let mut multi_wall = Duration::ZERO;
     let mut in_wall = Duration::ZERO;
-    let mut overhead = peg_supervisor::game::Timing::default();
     let mut turns = 0u64;
     for seed in 1..=games {
-        let mut s = Scenario::default();
-        s.seed = seed;
+        let s = Scenario {
+            seed,
+            ..Scenario::default()
+        };
         let t = build_terrain(&s, "bench").unwrap();
         let opts = GameOptions {
             game: format!("bench-{}-{seed}", std::process::id()),
@@ -68,14 +69,12 @@ fn layouts() {
         multi_wall += started.elapsed();
         assert_eq!(a.result.trajectory_hash, b.result.trajectory_hash);
         turns += u64::from(b.result.ticks);
-        overhead = stats.overhead.clone();
-        let o = overhead.summary();
+        let o = stats.overhead.summary();
         println!(
             "seed {seed}: {} ticks, overhead p50 {:.1} us p99 {:.1} us",
             b.result.ticks, o.p50, o.p99
         );
     }
-    let _ = overhead;
     println!(
         "wall time for {games} games ({turns} turns, process start included): multi-process {:.3} s, in process {:.3} s",
         multi_wall.as_secs_f64(),
