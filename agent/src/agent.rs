@@ -101,6 +101,17 @@ pub struct Memory {
 }
 
 impl Memory {
+    /// Room for a long game, reserved up front so that growing memory does
+    /// not allocate (and copy) inside decisions.
+    fn with_capacity() -> Memory {
+        Memory {
+            visits: HashMap::with_capacity(4096),
+            trail: Vec::with_capacity(4096),
+            own_no_go: HashSet::with_capacity(1024),
+            ..Memory::default()
+        }
+    }
+
     /// Records the agent's arrival at `pos` (as the referee reports it).
     fn arrive(&mut self, pos: Cell) {
         if self.last == Some(pos) {
@@ -168,6 +179,19 @@ struct Scratch {
     radii: Vec<(Cell, i32)>,
 }
 
+impl Scratch {
+    /// The percept zone holds at most 81 obstacles.
+    fn with_capacity() -> Scratch {
+        let n = crate::maps::CELLS;
+        Scratch {
+            obstacles: Vec::with_capacity(n),
+            outs: Vec::with_capacity(n),
+            circles: Vec::with_capacity(n),
+            radii: Vec::with_capacity(n),
+        }
+    }
+}
+
 /// A cognitive agent: configuration, fuzzy network, memory and stream.
 #[derive(Debug)]
 pub struct Agent {
@@ -199,9 +223,9 @@ impl Agent {
         Agent {
             cfg,
             net,
-            memory: Memory::default(),
+            memory: Memory::with_capacity(),
             rng,
-            scratch: Scratch::default(),
+            scratch: Scratch::with_capacity(),
             record: false,
             snapshot: None,
             learner,

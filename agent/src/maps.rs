@@ -33,25 +33,43 @@ pub fn index(dx: i32, dy: i32) -> Option<usize> {
 /// `0.5 * max(0, cos(bearing - phi))`. Added into `acc` (the caller
 /// averages over obstacles).
 pub fn add_direction(acc: &mut Map, phi: f64) {
-    let class = systems::direction_class(phi);
-    let same = |t: usize| t == class || (same_heading(t, class));
-    for (i, a) in acc.iter_mut().enumerate() {
-        let (dx, dy) = offset(i);
-        if dx == 0 && dy == 0 {
+    let class = systems::ring_position(systems::direction_class(phi));
+    let (sin_phi, cos_phi) = phi.to_radians().sin_cos();
+    for (a, cell) in acc.iter_mut().zip(cell_bearings()) {
+        let Some((ring, cos_b, sin_b)) = *cell else {
             continue;
-        }
-        let b = peg_world::geometry::bearing(f64::from(dx), f64::from(dy));
-        *a += if same(systems::direction_class(b)) {
+        };
+        // cos(b - phi) expanded, so that the cells' bearings are computed once.
+        *a += if ring == class {
             1.0
         } else {
-            0.5 * (b - phi).to_radians().cos().max(0.0)
+            0.5 * (cos_b * cos_phi + sin_b * sin_phi).max(0.0)
         };
     }
 }
 
-/// HW and HW1 are one heading split at ±180 (`SPEC §5.2`).
-fn same_heading(a: usize, b: usize) -> bool {
-    systems::ring_position(a) == systems::ring_position(b)
+/// For every cell of the 9 x 9 but the agent's own: the ring position of
+/// its bearing's direction class (HW and HW1 are one heading, `SPEC §5.2`)
+/// and the bearing's cosine and sine. The same for every decision, so it is
+/// computed once: it was half the time of a fuzzy decision.
+fn cell_bearings() -> &'static [Option<(usize, f64, f64)>; CELLS] {
+    static TABLE: std::sync::OnceLock<[Option<(usize, f64, f64)>; CELLS]> =
+        std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let (dx, dy) = offset(i);
+            if dx == 0 && dy == 0 {
+                return None;
+            }
+            let b = peg_world::geometry::bearing(f64::from(dx), f64::from(dy));
+            let (sin_b, cos_b) = b.to_radians().sin_cos();
+            Some((
+                systems::ring_position(systems::direction_class(b)),
+                cos_b,
+                sin_b,
+            ))
+        })
+    })
 }
 
 /// Separation radius in cells (Chebyshev) from a separation output

@@ -81,11 +81,11 @@ fn counted(agent: &mut Agent, obs: &Observation, w: &Window<'_>) -> (Decision, u
 
 /// Decisions not judged: every buffer grows on first use.
 const WARM_UP: usize = 30;
-/// Steady state: average allocations per decision at most this.
-const MAX_MEAN: f64 = 0.5;
-/// No single decision allocates more than this (wetting inserts a whole
-/// 9 x 9 window into `own_no_go`, which may grow the set a few times).
-const MAX_ONE: u64 = 8;
+/// Steady state: the agent reserves its memory and scratch buffers up
+/// front, so after the warm-up a decision allocates nothing at all.
+const MAX_MEAN: f64 = 0.0;
+/// Not one allocation in any single decision either.
+const MAX_ONE: u64 = 0;
 
 #[derive(Debug, Default)]
 struct Tally {
@@ -161,11 +161,8 @@ fn a_rover_allocates_only_when_its_memory_grows() {
 }
 
 /// The same with R-learning on (`single-learn`): the learner's update
-/// runs inside the decision. Ignored for now: `peg_learner::reward::rank_reward`
-/// collects its ranking into a fresh `Vec` on every call, two allocations
-/// per decision (docs/performance.md); un-ignore once it ranks in place.
+/// and the reward's ranking run inside the decision.
 #[test]
-#[ignore = "rank_reward allocates on every decision (docs/performance.md)"]
 fn a_learning_rover_allocates_only_when_its_memory_grows() {
     rover_walk(Mode::SingleLearn, "learning rover");
 }

@@ -44,17 +44,27 @@ pub enum Better {
 /// average of their positions (all tied → 0). A lone candidate gets +1 (it
 /// is the best). `None` if `chosen` is not among the ranked candidates.
 pub fn rank_reward(candidates: &[Candidate], chosen: usize, better: Better) -> Option<f64> {
-    let mut ranked: Vec<(usize, f64)> = candidates
+    // The candidates are an agent's neighbours: rank them on the stack, so
+    // that a learning decision allocates nothing (a Vec here cost two
+    // allocations a decision). More than ACTIONS candidates are ranked by
+    // their first ACTIONS.
+    let mut buf = [(0usize, 0.0f64); crate::ACTIONS];
+    let mut len = 0;
+    for c in candidates
         .iter()
         .filter(|c| c.enterable && c.score.is_finite())
-        .map(|c| {
-            let key = match better {
-                Better::Lower => c.score,
-                Better::Higher => -c.score,
-            };
-            (c.action, key)
-        })
-        .collect();
+    {
+        if len == buf.len() {
+            break;
+        }
+        let key = match better {
+            Better::Lower => c.score,
+            Better::Higher => -c.score,
+        };
+        buf[len] = (c.action, key);
+        len += 1;
+    }
+    let ranked = &mut buf[..len];
     if !ranked.iter().any(|&(a, _)| a == chosen) {
         return None;
     }
@@ -62,7 +72,7 @@ pub fn rank_reward(candidates: &[Candidate], chosen: usize, better: Better) -> O
     if n == 1 {
         return Some(1.0);
     }
-    ranked.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+    ranked.sort_unstable_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
     let mut start = 0;
     while start < n {
         let mut end = start + 1;
