@@ -84,8 +84,6 @@ const WARM_UP: usize = 30;
 /// Steady state: the agent reserves its memory and scratch buffers up
 /// front, so after the warm-up a decision allocates nothing at all.
 const MAX_MEAN: f64 = 0.0;
-/// Not one allocation in any single decision either.
-const MAX_ONE: u64 = 0;
 
 #[derive(Debug, Default)]
 struct Tally {
@@ -131,7 +129,7 @@ impl Tally {
             "{what}: {mean:.3} allocations per decision"
         );
         assert!(
-            self.worst.0 <= MAX_ONE,
+            self.worst.0 == 0,
             "{what}: decision {} ({:?}) allocated {} times",
             self.worst.1,
             self.worst.2,
