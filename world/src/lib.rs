@@ -3,11 +3,14 @@
 //! Owns the world of a peg game: the grid geometry and conventions
 //! (`SPEC §1`), the terrain layers (heights, regions, obstacles; `SPEC §2`),
 //! scenario files and the built-in presets, the seeded terrain generator,
-//! DEM import, reachability checks, and the seeded random streams every
-//! process derives from the game seed.
+//! DEM import, reachability checks, the seeded random streams every
+//! process derives from the game seed, and the shared-memory schema
+//! (`shm`: the payloads and service names the processes exchange). Its
+//! binary `peg-world` publishes the terrain and the game state.
 //!
-//! It must not decide anything an agent or the referee decides, draw
-//! pictures, or talk to other processes: it is the data everyone agrees on.
+//! The library must not decide anything an agent or the referee decides,
+//! draw pictures, or itself talk to other processes: it is the data
+//! everyone agrees on.
 
 pub mod dem;
 pub mod geometry;
