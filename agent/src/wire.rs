@@ -35,6 +35,20 @@ pub fn obs_msg(obs: &Observation, seq: u64) -> ObsMsg {
     }
 }
 
+/// The FINISH message (learning modes): the game is over with the agent
+/// on `position` after tick `tick`; request number `seq`.
+pub fn finish_msg(tick: u32, position: Cell, seq: u64) -> ObsMsg {
+    ObsMsg {
+        seq,
+        protocol: shm::PROTOCOL,
+        kind: obs_kind::FINISH,
+        tick,
+        x: position.x,
+        y: position.y,
+        ..ObsMsg::default()
+    }
+}
+
 /// The observation a DECIDE message carries.
 pub fn observation(m: &ObsMsg) -> Result<Observation, SchemaError> {
     shm::check_protocol(m.protocol)?;

@@ -4,7 +4,7 @@
 //! *domain* per game (its own `global.prefix` and root path, derived from
 //! the game id), node creation with iceoryx2's signal capture turned off,
 //! the bounded spin-then-block wait every process uses, and the removal of
-//! what a killed game left in `/dev/shm` and `/tmp/iceoryx2`.
+//! what a killed game left in `/dev/shm`.
 //!
 //! What is exchanged (payload types, service names, protocol version) is
 //! the world's shared-memory schema (`peg_world::shm`); this crate knows
@@ -21,8 +21,12 @@ use std::path::{Path as StdPath, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// The folder under which every game's domain lives (iceoryx2's default root).
-pub const BASE_DIR: &str = "/tmp/iceoryx2";
+/// The folder under which every game's domain folder lives. iceoryx2's
+/// default root is `/tmp/iceoryx2`, but it writes and fsyncs a file per
+/// node and service there: on a disk-backed `/tmp` that was most of a
+/// game's start-up (about 90 fsyncs, each 1 to 4 ms). `/dev/shm` is a
+/// tmpfs on Linux (fsync is free) and holds the game's shared memory anyway.
+pub const BASE_DIR: &str = "/dev/shm";
 /// Where iceoryx2 puts shared memory on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
 /// Name stem of a game's domain folder under [`BASE_DIR`]: `peg-<hash>`.
@@ -87,7 +91,7 @@ pub fn check_game_id(id: &str) -> Result<(), IpcError> {
 }
 
 /// One game's isolated iceoryx2 domain: every file of the game carries the
-/// prefix `peg<hash>_` (in `/dev/shm`) or lies under `/tmp/iceoryx2/peg-<hash>/`,
+/// prefix `peg<hash>_` (in `/dev/shm`) or lies under `/dev/shm/peg-<hash>/`,
 /// where `<hash>` is the first 16 hex digits of SHA-256(game id). Two games
 /// with different ids never open each other's services.
 #[derive(Debug, Clone)]
@@ -140,7 +144,7 @@ impl Domain {
         &self.config
     }
 
-    /// `/tmp/iceoryx2/peg-<hash>`: iceoryx2's node and service files, the
+    /// `/dev/shm/peg-<hash>`: iceoryx2's node and service files, the
     /// owner lock, the control socket and the scenario file.
     pub fn root(&self) -> &StdPath {
         &self.root

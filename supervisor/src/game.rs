@@ -31,6 +31,10 @@ pub enum GameError {
     },
     #[error(transparent)]
     Referee(#[from] RefereeError),
+    /// An agent process failed a step outside the turns (learning modes:
+    /// its learned values at the game's end).
+    #[error("the {role} process: {message}")]
+    Agent { role: String, message: String },
 }
 
 /// Decision times of one agent, in nanoseconds.
@@ -288,7 +292,29 @@ pub fn replay_header(scenario: &Scenario, view: TerrainView<'_>, game: &str) -> 
         starts,
         destinations,
         max_ticks: scenario.max_ticks,
+        learners: None,
     }
+}
+
+/// Learning modes: `"loaded"` for each role that starts from `loaded`
+/// values, `"new"` for the others (the replay header's `learners`).
+pub fn learner_starts(
+    scenario: &Scenario,
+    loaded: &[(AgentRole, Learner)],
+) -> Option<Roles<String>> {
+    if !scenario.mode.learns() {
+        return None;
+    }
+    let mut r = Roles::default();
+    for a in scenario.game_agents().unwrap_or_default() {
+        let from = if loaded.iter().any(|(role, _)| *role == a.role) {
+            "loaded"
+        } else {
+            "new"
+        };
+        r.set(a.role, from.to_string());
+    }
+    Some(r)
 }
 
 /// Watches an in-process game tick by tick, with access to the agents
@@ -316,8 +342,11 @@ pub trait Host: Players {
     fn committed(&mut self, _tick: &Tick) -> Result<(), GameError> {
         Ok(())
     }
-    /// The game is over: the agents' last learning update from their final cells.
-    fn finish(&mut self, _positions: &[(AgentRole, Cell)]) {}
+    /// The game is over: the agents' last learning update from their final
+    /// cells (multi-process: the learned values come back from the agents).
+    fn finish(&mut self, _positions: &[(AgentRole, Cell)]) -> Result<(), GameError> {
+        Ok(())
+    }
     /// The learners after the game (learning modes), to save.
     fn learners(&self) -> Vec<(AgentRole, Learner)> {
         Vec::new()
@@ -333,8 +362,9 @@ impl Host for InProcess<'_> {
         self.slow
     }
 
-    fn finish(&mut self, positions: &[(AgentRole, Cell)]) {
+    fn finish(&mut self, positions: &[(AgentRole, Cell)]) -> Result<(), GameError> {
         self.finish_learning(positions.iter().copied());
+        Ok(())
     }
 
     fn learners(&self) -> Vec<(AgentRole, Learner)> {
@@ -444,7 +474,7 @@ pub fn play_on<H: Host>(
     }
     let outcome = referee.outcome().expect("the loop ends on an outcome");
     let finals: Vec<(AgentRole, Cell)> = referee.tallies().map(|t| (t.role, t.position)).collect();
-    host.finish(&finals);
+    host.finish(&finals)?;
     tracing::info!(
         outcome = outcome.name(),
         ticks = referee.tick(),
@@ -472,7 +502,10 @@ pub fn play_on<H: Host>(
         trajectory_hash: hash.clone(),
     };
     let replay = opts.record.then(|| Replay {
-        header: replay_header(scenario, view, &opts.game),
+        header: ReplayHeader {
+            learners: learner_starts(scenario, &opts.learners),
+            ..replay_header(scenario, view, &opts.game)
+        },
         ticks,
         end: EndRecord {
             kind: "end".into(),

@@ -38,6 +38,10 @@ pub struct LearnArgs {
     /// Print `{"runs": [RESULT, ...]}` (with --seeds > 1 also `"summary"`).
     #[arg(long)]
     pub json: bool,
+    /// Write DIR/learn.png: path length and violations per run, one line
+    /// per agent (with --seeds > 1, the means over the seeds).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 /// Mean and 95 % confidence half-width of one quantity at one run index.
@@ -100,6 +104,11 @@ pub fn run(args: LearnArgs) -> Result<ExitCode> {
         }
     }
     let summary = (args.seeds > 1).then(|| summarise(&results, args.runs));
+    if let Some(dir) = &args.out {
+        let png = peg_viz::encode_png(&chart(&r.label, &scenario, &results, summary.as_deref()))?;
+        crate::output::write_all_atomically(dir, &[("learn.png", &png)])?;
+        eprintln!("wrote {}", dir.join("learn.png").display());
+    }
     if args.json {
         #[derive(Serialize)]
         struct Out<'a> {
@@ -183,6 +192,46 @@ fn table(
         }
     }
     out
+}
+
+/// `learn.png`: the table as a chart (the summary's means with --seeds > 1).
+fn chart(
+    label: &str,
+    s: &peg_world::Scenario,
+    results: &[GameResult],
+    summary: Option<&[RunSummary]>,
+) -> image::RgbImage {
+    use peg_viz::chart::RunPoint;
+    let points: Vec<RunPoint> = match summary {
+        Some(rows) => rows
+            .iter()
+            .map(|r| RunPoint {
+                run: r.run,
+                role: r.role.name().to_string(),
+                path_length: r.path_length.mean,
+                violations: r.violations.mean,
+            })
+            .collect(),
+        None => results
+            .iter()
+            .enumerate()
+            .flat_map(|(i, res)| {
+                res.agents.iter().map(move |(role, a)| RunPoint {
+                    run: i as u32 + 1,
+                    role: role.name().to_string(),
+                    path_length: f64::from(a.path_length),
+                    violations: f64::from(a.violations),
+                })
+            })
+            .collect(),
+    };
+    let what = if summary.is_some() {
+        let runs = points.iter().map(|p| p.run).max().unwrap_or(1).max(1);
+        format!(", means over {} seeds", results.len() / runs as usize)
+    } else {
+        format!(", seed {}", s.seed)
+    };
+    peg_viz::chart::learn_chart(&format!("{label}: {}{what}", s.mode.name()), &points)
 }
 
 /// Per run index and agent: mean and 95 % CI (Student's t) over the seeds.

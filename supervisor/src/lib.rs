@@ -8,8 +8,10 @@
 
 pub mod game;
 pub mod learning;
+pub mod mcap_export;
 pub mod processes;
 pub mod referee;
+pub mod replay;
 pub mod result;
 pub mod snapshot;
 

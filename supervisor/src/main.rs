@@ -6,8 +6,10 @@ mod layout_args;
 mod learn_cmd;
 mod output;
 mod render_cmd;
+mod replay_cmd;
 mod run_cmd;
 mod scenario_args;
+mod watch;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +29,8 @@ enum Command {
     Learn(learn_cmd::LearnArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
     Render(render_cmd::RenderArgs),
+    /// Re-render a recorded game (map.png, distance.png, game.gif), check it, export MCAP.
+    Replay(replay_cmd::ReplayArgs),
     /// Act on a running game: status (restart and replace to come).
     Ctl(ctl_cmd::CtlArgs),
     /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
@@ -51,6 +55,7 @@ fn main() -> ExitCode {
         Command::Run(a) => run_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
         Command::Learn(a) => learn_cmd::run(a),
+        Command::Replay(a) => replay_cmd::run(a),
         Command::Ctl(a) => ctl_cmd::run(a),
         Command::Fis(a) => fis_cmd::run(a),
     };

@@ -11,8 +11,17 @@
 //! counted in `missed_deadlines`. Every wait has a deadline. Dropping the
 //! host stops the processes (stop message, then SIGKILL), reaps them and
 //! removes the domain's files.
+//!
+//! Learning modes: each agent process owns its learner during the game, as
+//! in process. Its start values go to it after its hello (`values/<role>`,
+//! a value file's bytes: the loaded file's learner, or new values from the
+//! agent's own stream, drawn here with the same code); at the end a FINISH
+//! observation carries its final cell, the agent makes its last update and
+//! sends its learner back (`learned/<role>`), and the supervisor checks and
+//! saves it like the in-process learners (`learning::save`).
 
 use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
+use crate::learning;
 use crate::referee::{PlayerFault, Players, Proposal, Tick};
 use crate::result::DecisionUs;
 use iceoryx2::port::listener::Listener;
@@ -20,8 +29,9 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use peg_agent::{Observation, wire};
+use peg_agent::{AgentConfig, Observation, wire};
 use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
+use peg_learner::{Learner, Rates, values};
 use peg_world::scenario::AgentRole;
 use peg_world::shm::{
     self, GameState, MoveMsg, ObsMsg, SchemaError, move_kind, obs_kind, outcome_code, services,
@@ -179,6 +189,20 @@ struct Seat {
     proc: usize,
     timing: Timing,
     answer: Option<MoveMsg>,
+    /// Learning modes: the value services and the values both ways.
+    learn: Option<LearnSeat>,
+}
+
+/// A learning agent's values: sent at the start, received at the end.
+struct LearnSeat {
+    values: Publisher<ipc::Service, [u8], ()>,
+    learned: Subscriber<ipc::Service, [u8], ()>,
+    rates: Rates,
+    /// The value file bytes of its start values.
+    start: Vec<u8>,
+    /// The bytes it sent back, then its checked learner.
+    received: Option<Vec<u8>>,
+    done: Option<Learner>,
 }
 
 /// Turn times of a multi-process game (for the benchmark).
@@ -191,6 +215,14 @@ pub struct TurnStats {
     /// Each agent's time from its start to the terrain in hand and its
     /// agent built, as it reports in its hello.
     pub attach: Vec<(AgentRole, Duration)>,
+    /// Start-up, from [`MultiProcess::start`]: until the world's terrain
+    /// was checked, and until every agent's hello.
+    pub world_ready: Duration,
+    pub started: Duration,
+    /// [`play_multi`]: the game loop (learned values included), and the
+    /// stop (stop messages, reaping, removing the domain).
+    pub played: Duration,
+    pub stopped: Duration,
 }
 
 /// The multi-process host. Field order is drop order: ports, then the
@@ -207,6 +239,10 @@ pub struct MultiProcess {
     deadline: Duration,
     spin: Duration,
     stats: TurnStats,
+    /// Learning modes: the scenario identity of the value files, and how
+    /// long to wait for the agents' learned values.
+    identity: String,
+    finish_timeout: Duration,
     node: Option<Node<ipc::Service>>,
     domain: Domain,
     _lock: OwnerLock,
@@ -253,6 +289,18 @@ impl MultiProcess {
         terrain: &Terrain,
         launch: &Launch,
     ) -> Result<MultiProcess, ProcessError> {
+        MultiProcess::start_with(scenario, terrain, launch, &[])
+    }
+
+    /// [`MultiProcess::start`] for a learning game: each role in
+    /// `learners` starts from those values, the others from new ones.
+    pub fn start_with(
+        scenario: &Scenario,
+        terrain: &Terrain,
+        launch: &Launch,
+        learners: &[(AgentRole, Learner)],
+    ) -> Result<MultiProcess, ProcessError> {
+        let t0 = Instant::now();
         let domain = Domain::under(&launch.game, &launch.base)?;
         for g in peg_ipc::clean_stale_games(&launch.base) {
             tracing::info!(game = %g, "cleaned up after a killed game");
@@ -311,12 +359,15 @@ impl MultiProcess {
             deadline: launch.deadline,
             spin: launch.spin,
             stats: TurnStats::default(),
+            identity: String::new(),
+            finish_timeout: launch.attach_timeout,
             node: None,
             domain,
             _lock: lock,
         };
 
-        // The world, then its terrain.
+        // The world, and right after it the agents, which attach while the
+        // world builds its terrain (the start-up runs in parallel).
         let scenario_arg = scenario_path.display().to_string();
         host.spawn(
             "world",
@@ -324,32 +375,12 @@ impl MultiProcess {
             &["--game", &launch.game, "--scenario", &scenario_arg],
         )?;
         let attach_deadline = Instant::now() + launch.attach_timeout;
-        wait_attach(
-            &host.wake,
-            &mut host.procs,
-            0,
-            attach_deadline,
-            launch,
-            || terrain_sub.has_samples().unwrap_or(false),
-        )?;
-        let sample = terrain_sub
-            .receive()
-            .map_err(|e| iox("terrain receive")(&e))?
-            .expect("has_samples said so");
-        shm::check_protocol(sample.user_header().protocol)?;
+        // Our own digest while the world builds its terrain.
         let ours = terrain.view().digest();
-        let theirs = sample.user_header().digest_str().to_string();
-        if theirs != ours {
-            return Err(ProcessError::TerrainMismatch {
-                world: theirs,
-                ours,
-            });
+        if scenario.mode.learns() {
+            host.identity = learning::identity(scenario, &ours);
         }
-        drop(sample);
-        drop(terrain_sub);
-        host.set_state(0, "running");
 
-        // The agents, then their hellos.
         for a in &agents {
             let role = a.role.name();
             let obs = services::obs(&node, &host.domain, role)?
@@ -364,6 +395,47 @@ impl MultiProcess {
                 .subscriber_builder()
                 .create()
                 .map_err(|e| iox("move subscriber")(&e))?;
+            let learn = match AgentConfig::from_scenario(scenario, a.role)
+                .and_then(|cfg| Some((cfg.learning?, cfg)))
+            {
+                Some((rates, cfg)) => {
+                    // The learner the in-process agent would start from.
+                    let learner = learners
+                        .iter()
+                        .find(|(r, _)| *r == a.role)
+                        .map(|(_, l)| l.clone())
+                        .or_else(|| cfg.new_learner())
+                        .expect("a learning agent has a learner");
+                    let start = values::encode(&learner, &host.identity, role).map_err(|e| {
+                        GameError::Scenario {
+                            label: "scenario".into(),
+                            field: "name".into(),
+                            message: e.to_string(),
+                        }
+                    })?;
+                    Some(LearnSeat {
+                        values: services::values(&node, &host.domain, &shm::values_service(role))?
+                            .publisher_builder()
+                            .initial_max_slice_len(start.len())
+                            .max_loaned_samples(1)
+                            .create()
+                            .map_err(|e| iox("values publisher")(&e))?,
+                        learned: services::values(
+                            &node,
+                            &host.domain,
+                            &shm::learned_service(role),
+                        )?
+                        .subscriber_builder()
+                        .create()
+                        .map_err(|e| iox("learned subscriber")(&e))?,
+                        rates,
+                        start,
+                        received: None,
+                        done: None,
+                    })
+                }
+                None => None,
+            };
             let proc = host.spawn(
                 role,
                 launch.commands.agent(a.role),
@@ -377,8 +449,34 @@ impl MultiProcess {
                 proc,
                 timing: Timing::default(),
                 answer: None,
+                learn,
             });
         }
+        // The world's terrain, checked; then the agents' hellos.
+        wait_attach(
+            &host.wake,
+            &mut host.procs,
+            0,
+            attach_deadline,
+            launch,
+            || terrain_sub.has_samples().unwrap_or(false),
+        )?;
+        let sample = terrain_sub
+            .receive()
+            .map_err(|e| iox("terrain receive")(&e))?
+            .expect("has_samples said so");
+        shm::check_protocol(sample.user_header().protocol)?;
+        let theirs = sample.user_header().digest_str().to_string();
+        if theirs != ours {
+            return Err(ProcessError::TerrainMismatch {
+                world: theirs,
+                ours,
+            });
+        }
+        drop(sample);
+        drop(terrain_sub);
+        host.set_state(0, "running");
+        host.stats.world_ready = t0.elapsed();
         for i in 0..host.seats.len() {
             let proc = host.seats[i].proc;
             let mut hello = None;
@@ -415,10 +513,29 @@ impl MultiProcess {
             host.stats
                 .attach
                 .push((host.seats[i].role, Duration::from_nanos(m.decision_ns)));
+            let seat = &host.seats[i];
+            if let Some(l) = &seat.learn {
+                // Its start values, before its first observation.
+                l.values
+                    .loan_slice_uninit(l.start.len())
+                    .map_err(|e| iox("values loan")(&e))?
+                    .write_from_slice(&l.start)
+                    .send()
+                    .map_err(|e| iox("values send")(&e))?;
+                seat.obs_ready
+                    .notify()
+                    .map_err(|e| iox("observation notify")(&e))?;
+            }
             host.set_state(proc, "running");
         }
         host.set_state_supervisor("running");
         host.node = Some(node);
+        host.stats.started = t0.elapsed();
+        tracing::debug!(
+            world_ms = host.stats.world_ready.as_secs_f64() * 1e3,
+            all_ms = host.stats.started.as_secs_f64() * 1e3,
+            "processes started"
+        );
         Ok(host)
     }
 
@@ -519,9 +636,27 @@ impl MultiProcess {
         let _ = self
             .world
             .notify_with_custom_event_id(EventId::new(world_event::STOP));
+        // A child still attaching listens to no stop message: SIGTERM
+        // stops it at its next wait slice.
+        let starting: Vec<bool> = {
+            let st = self.status.lock().expect("status lock");
+            (0..self.procs.len())
+                .map(|i| {
+                    st.processes
+                        .get(i + 1)
+                        .is_some_and(|p| p.state == "starting")
+                })
+                .collect()
+        };
+        for (p, starting) in self.procs.iter_mut().zip(starting) {
+            if starting && p.poll().is_none() {
+                // SAFETY: signalling our own, not yet reaped, child.
+                unsafe { libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM) };
+            }
+        }
         let until = Instant::now() + grace;
         while Instant::now() < until && self.procs.iter_mut().any(|p| p.poll().is_none()) {
-            std::thread::sleep(Duration::from_millis(5));
+            std::thread::sleep(Duration::from_millis(1));
         }
         for p in &mut self.procs {
             if p.poll().is_none() {
@@ -716,6 +851,89 @@ impl Host for MultiProcess {
             .unwrap_or_default()
     }
 
+    fn finish(&mut self, positions: &[(AgentRole, Cell)]) -> Result<(), GameError> {
+        if self.seats.iter().all(|s| s.learn.is_none()) {
+            return Ok(());
+        }
+        self.seq += 1;
+        let seq = self.seq;
+        let tick = self.status.lock().expect("status lock").tick;
+        let agent_err = |role: AgentRole, message: String| GameError::Agent {
+            role: role.name().to_string(),
+            message,
+        };
+        for (role, pos) in positions {
+            let Some(s) = self
+                .seats
+                .iter()
+                .find(|s| s.role == *role && s.learn.is_some())
+            else {
+                continue;
+            };
+            s.obs
+                .send_copy(wire::finish_msg(tick, *pos, seq))
+                .map_err(|e| agent_err(*role, format!("the game's end not sent: {e:?}")))?;
+            let _ = s.obs_ready.notify();
+        }
+        let learning: Vec<usize> = self
+            .seats
+            .iter()
+            .filter(|s| s.learn.is_some())
+            .map(|s| s.proc)
+            .collect();
+        let seats = &mut self.seats;
+        let procs = &mut self.procs;
+        let ready = || {
+            let mut all = true;
+            for s in seats.iter_mut() {
+                if let Some(l) = &mut s.learn {
+                    while let Ok(Some(b)) = l.learned.receive() {
+                        l.received = Some(b.payload().to_vec());
+                    }
+                    all &= l.received.is_some();
+                }
+            }
+            all
+        };
+        let give_up = || learning.iter().any(|&p| procs[p].poll().is_some());
+        let waited = wait_for(
+            &self.wake,
+            Instant::now() + self.finish_timeout,
+            self.spin,
+            ready,
+            give_up,
+        );
+        for s in &mut self.seats {
+            let Some(l) = &mut s.learn else { continue };
+            let role = s.role.name();
+            let Some(bytes) = l.received.take() else {
+                let p = &mut self.procs[s.proc];
+                let why = match (p.poll(), &waited) {
+                    (Some(st), _) => format!("exited ({st}) before it sent its learned values"),
+                    (None, Err(e)) => format!("wait for its learned values failed: {e}"),
+                    (None, Ok(_)) => format!(
+                        "did not send its learned values within {} ms",
+                        self.finish_timeout.as_millis()
+                    ),
+                };
+                return Err(agent_err(s.role, why));
+            };
+            let label = Path::new(&shm::learned_service(role)).to_path_buf();
+            let learner = values::decode(&bytes, &label)
+                .and_then(|f| values::check(f, &label, &self.identity, role, l.rates))
+                .map_err(|e| agent_err(s.role, e.to_string()))?;
+            l.done = Some(learner);
+        }
+        Ok(())
+    }
+
+    fn learners(&self) -> Vec<(AgentRole, Learner)> {
+        self.seats
+            .iter()
+            .filter_map(|s| Some((s.role, s.learn.as_ref()?.done.clone()?)))
+            .collect()
+    }
+
     fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
         let mut st = GameState {
             protocol: shm::PROTOCOL,
@@ -764,11 +982,15 @@ pub fn play_multi(
 ) -> Result<(GameReport, TurnStats), ProcessError> {
     let view = terrain.view();
     let referee = referee_for(scenario, view, label)?;
-    let mut host = MultiProcess::start(scenario, terrain, launch)?;
+    let mut host = MultiProcess::start_with(scenario, terrain, launch, &opts.learners)?;
+    let t = Instant::now();
     let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
-    let stats = host.stats().clone();
+    let mut stats = host.stats().clone();
+    stats.played = t.elapsed();
+    let t = Instant::now();
     host.shutdown(Duration::from_secs(2));
     drop(host);
+    stats.stopped = t.elapsed();
     match report {
         Ok(r) => Ok((r, stats)),
         Err(_) if peg_ipc::stop_requested() => Err(ProcessError::Interrupted),

@@ -147,6 +147,11 @@ pub struct ReplayHeader {
     pub starts: Roles<Cell>,
     pub destinations: Roles<Cell>,
     pub max_ticks: u32,
+    /// Learning modes only: where each learner's values came from, `"new"`
+    /// (drawn from the seed, so the game can be played again from this
+    /// header) or `"loaded"` (a `--values` file this replay does not hold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub learners: Option<Roles<String>>,
 }
 
 /// A proposal the referee refused.

@@ -1,11 +1,13 @@
 //! `peg run`: one game (CONTRACT, "Commands").
 //!
-//! Modes `single` and `pe` play in this process (`--in-process` is the
-//! default until the multi-process layout lands; the flag is accepted).
-//! Learning modes load and save value files with `--values`. Everything the
-//! game needs is built and checked before the first tick, so bad input
-//! exits 2 with no output files; `--out` files are encoded in memory and
-//! written together after the game.
+//! Every mode plays one process per role (`docs/processes.md`) unless
+//! `--in-process` is given or `--snapshot` asks for the agents' mental
+//! maps, which only an agent inside `peg` can hand over. Learning modes
+//! load and save value files with `--values` here, in both layouts (agent
+//! processes get their start values from `peg` and send back their learned
+//! ones). Everything the game needs is built and checked before the first
+//! tick, so bad input exits 2 with no output files; `--out` files are
+//! encoded in memory and written together after the game.
 
 use crate::output::write_all_atomically;
 use crate::scenario_args::ScenarioArgs;
@@ -29,7 +31,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "MODE")]
     pub mode: Option<Mode>,
     /// Run every agent inside this process (default: one process per role,
-    /// over shared memory; learning modes and --snapshot always run in process).
+    /// over shared memory, with the same result; --snapshot always runs in
+    /// process).
     #[arg(long)]
     pub in_process: bool,
     #[command(flatten)]
@@ -60,9 +63,14 @@ pub struct RunArgs {
     pub game: Option<String>,
     /// Write snapshot-TICK-ROLE.png into --out: every agent's mental maps
     /// at tick TICK (1 for the first; repeatable). An agent pausing at TICK
-    /// shows its latest decision before it.
+    /// shows its latest decision before it. The game then runs in process
+    /// (the mental maps live in the agents).
     #[arg(long, value_name = "TICK")]
     pub snapshot: Vec<u32>,
+    /// Draw the game live in the terminal (in process; slow it down with
+    /// --turn-delay-ms); q, Esc or Ctrl-C stops it (exit 130).
+    #[arg(long)]
+    pub watch: bool,
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode> {
@@ -112,8 +120,14 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         learners,
     };
     let mut snapshots = SnapshotObserver::new(&args.snapshot, &scenario);
-    // Learners and snapshots live in the agents, so those games stay in process.
-    let multi = !args.in_process && !scenario.mode.learns() && args.snapshot.is_empty();
+    // Snapshots are read from the agents' memory, so those games stay in process.
+    // The live view (--watch) watches the in-process host.
+    let multi = !args.in_process && args.snapshot.is_empty() && !args.watch;
+    let mut watch = if args.watch {
+        crate::watch::Watch::start(terrain.view(), &scenario, &r.label)?
+    } else {
+        crate::watch::Watch::off(terrain.view(), &scenario, &r.label)
+    };
     let report = if multi {
         // The fuzzy systems are checked here too, so bad input exits 2
         // before any process starts.
@@ -123,8 +137,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             None => return Ok(ExitCode::from(130)),
         }
     } else {
-        game::play(&scenario, &terrain, &r.label, &opts, &mut snapshots)?
+        let mut both = crate::watch::Both(&mut snapshots, &mut watch);
+        game::play(&scenario, &terrain, &r.label, &opts, &mut both)?
     };
+    watch.finish();
 
     if let Some(dir) = &args.values {
         learning::save(&scenario, &digest, dir, &report.learners)?;

@@ -1,6 +1,6 @@
 //! End-to-end: `peg run` one process per role (`docs/processes.md`).
 //! The same game gives the same `trajectory_hash` in both layouts; every
-//! game leaves nothing in `/dev/shm` or `/tmp/iceoryx2`, whether it ends,
+//! game leaves nothing in `/dev/shm` (nor `/tmp/iceoryx2`), whether it ends,
 //! fails, is stopped or is killed; bad agent binaries give clear errors;
 //! `peg ctl status` lists the processes of a running game.
 //!
@@ -12,9 +12,8 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// The modes whose layouts must agree. Learning modes are one entry each
-/// once agent processes carry learners.
-const MODES: &[&str] = &["single", "pe"];
+/// The modes whose layouts must agree.
+const MODES: &[&str] = &["single", "single-learn", "pe", "pe-learn"];
 const SEEDS: &[u64] = &[1, 2, 3];
 
 fn peg(args: &[&str], cwd: &Path) -> Output {
@@ -34,7 +33,7 @@ fn game_id(name: &str) -> String {
     format!("t{}-{name}", std::process::id())
 }
 
-/// Asserts that nothing of game `game` remains in `/dev/shm` or `/tmp/iceoryx2`.
+/// Asserts that nothing of game `game` remains (`/dev/shm/peg<h>_*`, its domain folder).
 fn assert_clean(game: &str) {
     let d = peg_ipc::Domain::new(game).unwrap();
     let left = d.leftovers();
@@ -59,55 +58,115 @@ fn untimed(mut v: Value) -> Value {
     v
 }
 
+/// The value files of `dir` by name, for comparing two layouts' learning.
+fn value_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
 #[test]
 fn both_layouts_give_the_same_game_for_every_mode_and_seed() {
     let dir = tempfile::tempdir().unwrap();
     for mode in MODES {
+        let learns = mode.ends_with("-learn");
         for seed in SEEDS {
-            let s = seed.to_string();
-            let game = game_id(&format!("same-{mode}-{seed}"));
-            let multi = json(
-                &peg(
-                    &[
-                        "run", "--mode", mode, "--seed", &s, "--json", "--game", &game,
-                    ],
-                    dir.path(),
-                ),
-                "multi-process",
-            );
-            assert_clean(&game);
-            let inproc = json(
-                &peg(
-                    &[
-                        "run",
-                        "--mode",
-                        mode,
-                        "--seed",
-                        &s,
-                        "--json",
-                        "--in-process",
-                    ],
-                    dir.path(),
-                ),
-                "in process",
-            );
-            assert_eq!(
-                multi["trajectory_hash"], inproc["trajectory_hash"],
-                "mode {mode} seed {seed}"
-            );
-            assert_eq!(
-                untimed(multi.clone()),
-                untimed(inproc),
-                "mode {mode} seed {seed}"
-            );
-            for (role, a) in multi["agents"].as_object().unwrap() {
-                assert!(
-                    a["decision_us"]["p50"].as_f64().unwrap() > 0.0,
-                    "{role}: the agent process reports its decision time: {a}"
-                );
+            // Learning modes play twice per layout, each into its own
+            // --values folder: the first from new values, the second from
+            // the first's saved ones; both layouts must save the same bytes.
+            for round in 0..if learns { 2 } else { 1 } {
+                same_game(dir.path(), mode, *seed, round, learns);
             }
         }
     }
+}
+
+fn same_game(dir: &Path, mode: &str, seed: u64, round: u32, learns: bool) {
+    let s = seed.to_string();
+    let game = game_id(&format!("same-{mode}-{seed}-{round}"));
+    let (vm, vi) = (format!("multi-{mode}-{seed}"), format!("in-{mode}-{seed}"));
+    let mut multi_args = vec![
+        "run", "--mode", mode, "--seed", &s, "--json", "--game", &game,
+    ];
+    let mut in_args = vec![
+        "run",
+        "--mode",
+        mode,
+        "--seed",
+        &s,
+        "--json",
+        "--in-process",
+    ];
+    if learns {
+        multi_args.extend(["--values", &vm]);
+        in_args.extend(["--values", &vi]);
+    }
+    let multi = json(&peg(&multi_args, dir), "multi-process");
+    assert_clean(&game);
+    let inproc = json(&peg(&in_args, dir), "in process");
+    let (mode, seed) = (format!("{mode} round {round}"), seed);
+    assert_eq!(
+        multi["trajectory_hash"], inproc["trajectory_hash"],
+        "mode {mode} seed {seed}"
+    );
+    assert_eq!(
+        untimed(multi.clone()),
+        untimed(inproc),
+        "mode {mode} seed {seed}"
+    );
+    for (role, a) in multi["agents"].as_object().unwrap() {
+        assert!(
+            a["decision_us"]["p50"].as_f64().unwrap() > 0.0,
+            "{role}: the agent process reports its decision time: {a}"
+        );
+    }
+    if learns {
+        let (m, i) = (value_files(&dir.join(&vm)), value_files(&dir.join(&vi)));
+        assert_eq!(
+            m.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+            i.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+            "mode {mode} seed {seed}: the same value files"
+        );
+        assert!(m == i, "mode {mode} seed {seed}: value files differ");
+    }
+}
+
+#[test]
+fn a_bad_value_file_is_refused_before_any_process_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |game: &str| {
+        peg(
+            &[
+                "run", "--preset", "sim5", "--values", "v", "--json", "--game", game,
+            ],
+            d,
+        )
+    };
+    let first = game_id("values-ok");
+    json(&run(&first), "first learning game");
+    assert_clean(&first);
+    let file = d.join("v/rover.values");
+    let mut bytes = std::fs::read(&file).unwrap();
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x40;
+    std::fs::write(&file, &bytes).unwrap();
+    let game = game_id("values-bad");
+    let o = run(&game);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("checksum"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+    assert_eq!(std::fs::read(&file).unwrap(), bytes, "the file was kept");
+    assert_clean(&game);
 }
 
 #[test]

@@ -6,9 +6,11 @@
 //! cargo test --release -p peg-tests --test multiprocess_bench -- --ignored --nocapture
 //! ```
 //!
-//! Prints: wall time of the same games in both layouts; per-turn overhead
-//! (turn time minus the slower agent's decision time) p50/p99; an agent's
-//! attach time and private memory on a 300 x 300 and a 3000 x 3000 terrain.
+//! Prints: wall time of the same games in both layouts, split into
+//! start-up (processes spawned and attached; in process: the agents
+//! built), the game loop per turn, and the stop; per-turn overhead (turn
+//! time minus the slower agent's decision time) p50/p99; an agent's attach
+//! time and private memory on a 300 x 300 and a 3000 x 3000 terrain.
 
 use peg_supervisor::game::{self, GameOptions};
 use peg_supervisor::processes::{Commands, Launch, MultiProcess, play_multi};
@@ -50,6 +52,13 @@ fn layouts() {
     let mut multi_wall = Duration::ZERO;
     let mut in_wall = Duration::ZERO;
     let mut turns = 0u64;
+    let (mut in_setup, mut started, mut world_ready, mut played, mut stopped) = (
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+        Duration::ZERO,
+    );
     for seed in 1..=games {
         let s = Scenario {
             seed,
@@ -61,20 +70,45 @@ fn layouts() {
             deadline: Some(Duration::from_secs(2)),
             ..GameOptions::default()
         };
-        let started = Instant::now();
+        let t0 = Instant::now();
+        peg_supervisor::InProcess::new(&s, t.view(), "bench").unwrap();
+        in_setup += t0.elapsed();
+        let t0 = Instant::now();
         let a = game::play(&s, &t, "bench", &opts, &mut ()).unwrap();
-        in_wall += started.elapsed();
-        let started = Instant::now();
+        in_wall += t0.elapsed();
+        let t0 = Instant::now();
         let (b, stats) = play_multi(&s, &t, "bench", &opts, &launch(&opts.game)).unwrap();
-        multi_wall += started.elapsed();
+        multi_wall += t0.elapsed();
+        started += stats.started;
+        world_ready += stats.world_ready;
+        played += stats.played;
+        stopped += stats.stopped;
         assert_eq!(a.result.trajectory_hash, b.result.trajectory_hash);
         turns += u64::from(b.result.ticks);
         let o = stats.overhead.summary();
+        let tu = stats.turn.summary();
         println!(
-            "seed {seed}: {} ticks, overhead p50 {:.1} us p99 {:.1} us",
-            b.result.ticks, o.p50, o.p99
+            "seed {seed}: {} ticks, turn p50 {:.1} us p99 {:.1} us, overhead p50 {:.1} us p99 {:.1} us",
+            b.result.ticks, tu.p50, tu.p99, o.p50, o.p99
         );
     }
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / games as f64;
+    let us_turn = |d: Duration| d.as_secs_f64() * 1e6 / turns as f64;
+    println!(
+        "per game: multi-process start-up {:.1} ms (world ready {:.1} ms), game loop {:.1} ms, stop {:.1} ms; \
+         in process set-up {:.1} ms, game {:.1} ms",
+        ms(started),
+        ms(world_ready),
+        ms(played),
+        ms(stopped),
+        ms(in_setup),
+        ms(in_wall)
+    );
+    println!(
+        "per turn (game loop / turns): multi-process {:.1} us, in process {:.1} us (set-up included)",
+        us_turn(played),
+        us_turn(in_wall)
+    );
     println!(
         "wall time for {games} games ({turns} turns, process start included): multi-process {:.3} s, in process {:.3} s",
         multi_wall.as_secs_f64(),

@@ -13,18 +13,22 @@
 //! - [`legend`]: legend panels and axis ticks;
 //! - [`raster`]: terrain aggregated to pixels, hill shade, region patterns;
 //! - [`map2d`]: the 2D terrain map and its frame (cell ↔ pixel);
-//! - [`view3d`]: the 3D block view.
+//! - [`view3d`]: the 3D block view;
+//! - [`chart`]: line charts and histograms;
+//! - [`replay`]: pictures and the animation of a recorded game.
 //!
 //! Output is deterministic: the same inputs give the same pixels (no randomness,
 //! no clocks, no threads).
 
 pub mod canvas;
+pub mod chart;
 pub mod color;
 pub mod demo;
 pub mod game;
 pub mod legend;
 pub mod map2d;
 pub mod raster;
+pub mod replay;
 pub mod snapshot;
 pub mod symbol;
 pub mod view3d;
@@ -70,6 +74,8 @@ pub enum MarkerKind {
 pub enum VizError {
     #[error("could not encode the picture as PNG: {0}")]
     Encode(#[from] image::ImageError),
+    #[error("could not encode the animation as GIF: {0}")]
+    Gif(String),
 }
 
 /// `terrain.png`: the 2D map with default options.

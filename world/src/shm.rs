@@ -17,8 +17,9 @@ use crate::terrain::TerrainView;
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The message protocol version. Bump with any change to a payload or to
-/// the meaning of a field; the type names below carry it too.
-pub const PROTOCOL: u32 = 1;
+/// the meaning of a field; the type names below carry the payload layout's
+/// version (2 added [`obs_kind::FINISH`] and the value services, no layout change).
+pub const PROTOCOL: u32 = 2;
 
 /// Alignment of the terrain slice (the heights are its first bytes).
 pub const TERRAIN_ALIGN: usize = 8;
@@ -48,6 +49,20 @@ pub fn obs_service(role: &str) -> String {
 /// Publish-subscribe [`MoveMsg`]: the agent of `role` → supervisor.
 pub fn move_service(role: &str) -> String {
     format!("move/{role}")
+}
+
+/// Publish-subscribe `[u8]`, learning modes: supervisor → the agent of
+/// `role`, once after its hello: the values its learner starts from, as
+/// the bytes of a value file (`peg_learner::values`, checksummed).
+pub fn values_service(role: &str) -> String {
+    format!("values/{role}")
+}
+
+/// Publish-subscribe `[u8]`, learning modes: the agent of `role` →
+/// supervisor, once, in answer to [`obs_kind::FINISH`]: its learner after
+/// the game's last update, as the bytes of a value file.
+pub fn learned_service(role: &str) -> String {
+    format!("learned/{role}")
 }
 
 /// Event ids on [`WORLD_EVENTS`].
@@ -195,6 +210,10 @@ pub mod obs_kind {
     pub const DECIDE: u32 = 1;
     /// The game is over: exit.
     pub const STOP: u32 = 2;
+    /// Learning modes: the game is over with the agent on (`x`, `y`) after
+    /// tick `tick`. Make the last learning update and send the learner on
+    /// `learned/<role>`; a STOP follows.
+    pub const FINISH: u32 = 3;
 }
 
 /// [`ObsMsg::intel`] values (`SPEC §8`).
@@ -371,6 +390,21 @@ pub mod services {
     /// `move/<role>`: one publisher (the agent), one subscriber (the supervisor).
     pub fn moves(node: &IpcNode, d: &Domain, role: &str) -> Result<PubSub<MoveMsg>, IpcError> {
         small(node, d, &move_service(role), 1, 0)
+    }
+
+    /// `values/<role>` and `learned/<role>` (learning modes): one value
+    /// file each way, one publisher, one subscriber.
+    pub fn values(node: &IpcNode, d: &Domain, name: &str) -> Result<PubSub<[u8]>, IpcError> {
+        node.service_builder(&d.service(name)?)
+            .publish_subscribe::<[u8]>()
+            .max_publishers(1)
+            .max_subscribers(1)
+            .max_nodes(MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(1)
+            .subscriber_max_borrowed_samples(1)
+            .open_or_create()
+            .map_err(|e| IpcError::iox(format!("game {}: service {name}", d.game()), e))
     }
 
     /// `commit`: supervisor → world.

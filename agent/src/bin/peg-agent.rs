@@ -17,9 +17,11 @@ use clap::Parser;
 use iceoryx2::prelude::*;
 use peg_agent::{Agent, AgentConfig, Network, Window, wire};
 use peg_ipc::{Domain, IpcError, Waited, wait_for};
-use peg_world::Scenario;
+use peg_learner::values;
 use peg_world::scenario::{AgentRole, Origin};
 use peg_world::shm::{self, MoveMsg, move_kind, obs_kind, services, supervisor_event, world_event};
+use peg_world::{Cell, Scenario};
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -141,6 +143,7 @@ fn run(args: &Args) -> Result<()> {
         )
     })?;
     let net = Network::load(&scenario.fis)?;
+    let rates = cfg.learning;
     let mut agent = Agent::new(cfg, net);
     tracing::info!(
         role,
@@ -166,6 +169,23 @@ fn run(args: &Args) -> Result<()> {
         .notifier_builder()
         .create()
         .map_err(|e| iox("supervisor notifier")(&e))?;
+    // Learning modes: the start values come from the supervisor after the
+    // hello, the learned ones go back to it when the game is over.
+    let learn_ports = match rates {
+        Some(_) => Some((
+            services::values(&node, &domain, &shm::values_service(role))?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("values subscriber")(&e))?,
+            services::values(&node, &domain, &shm::learned_service(role))?
+                .publisher_builder()
+                .initial_max_slice_len(values::MAX_FILE_LEN)
+                .max_loaned_samples(1)
+                .create()
+                .map_err(|e| iox("learned publisher")(&e))?,
+        )),
+        None => None,
+    };
     let hello = MoveMsg {
         protocol: args.protocol.unwrap_or(shm::PROTOCOL),
         kind: move_kind::HELLO,
@@ -185,6 +205,36 @@ fn run(args: &Args) -> Result<()> {
     say(hello)?;
 
     let spin = Duration::from_micros(args.spin_us);
+    // The scenario identity the start values were saved under, echoed in
+    // the learned values.
+    let mut identity = String::new();
+    if let (Some(rates), Some((start, _))) = (rates, &learn_ports) {
+        let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+        match wait_for(
+            &obs_ready,
+            deadline,
+            spin,
+            || start.has_samples().unwrap_or(false),
+            || false,
+        )? {
+            Waited::Ready => {}
+            Waited::Stopped => return Ok(()),
+            Waited::TimedOut => bail!(
+                "no start values from the supervisor within {} ms",
+                args.attach_timeout_ms
+            ),
+        }
+        let sample = start
+            .receive()
+            .map_err(|e| iox("values receive")(&e))?
+            .context("start values vanished")?;
+        let label = shm::values_service(role);
+        let file = values::decode(sample.payload(), Path::new(&label))?;
+        identity = file.identity.clone();
+        let learner = values::check(file, Path::new(&label), &identity, role, rates)?;
+        agent.set_learner(learner);
+        tracing::debug!(role, "start values in hand");
+    }
     let idle = Duration::from_secs(args.idle_timeout_s);
     let mut pending = None;
     loop {
@@ -211,6 +261,25 @@ fn run(args: &Args) -> Result<()> {
         if m.kind == obs_kind::STOP {
             tracing::debug!(role, "stop");
             return Ok(());
+        }
+        if m.kind == obs_kind::FINISH {
+            // The game is over: the last update, then the values go back.
+            let pos = Cell::new(m.x, m.y);
+            agent.finish(pos, &Window::new(view, pos));
+            if let (Some((_, learned)), Some(l)) = (&learn_ports, agent.learner()) {
+                let bytes = values::encode(l, &identity, role)?;
+                learned
+                    .loan_slice_uninit(bytes.len())
+                    .map_err(|e| iox("learned loan")(&e))?
+                    .write_from_slice(&bytes)
+                    .send()
+                    .map_err(|e| iox("learned send")(&e))?;
+                supervisor
+                    .notify_with_custom_event_id(EventId::new(supervisor_event::AGENT))
+                    .map_err(|e| iox("supervisor notify")(&e))?;
+                tracing::debug!(role, tick = m.tick, "learned values sent");
+            }
+            continue;
         }
         let o = wire::observation(&m)?;
         let window = Window::new(view, o.position);

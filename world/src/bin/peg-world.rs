@@ -66,6 +66,17 @@ fn run(args: &Args) -> Result<()> {
     );
 
     let node = domain.node("world")?;
+    // Listen before publishing: an agent that subscribed before the send
+    // gets the sample from it and the wake-up below; one that subscribes
+    // later asks (ATTACH), which this listener is there to hear.
+    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("terrain notifier", e))?;
+    let wake = services::event(&node, &domain, shm::WORLD_EVENTS)?
+        .listener_builder()
+        .create()
+        .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
     let terrain_svc = services::terrain(&node, &domain)?;
     let len = shm::terrain_len(view.heights().len(), text.len());
     let publisher = terrain_svc
@@ -98,15 +109,9 @@ fn run(args: &Args) -> Result<()> {
         .send()
         .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
     drop(terrain);
-
-    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| peg_ipc::IpcError::iox("terrain notifier", e))?;
-    let wake = services::event(&node, &domain, shm::WORLD_EVENTS)?
-        .listener_builder()
-        .create()
-        .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
+    terrain_ready
+        .notify()
+        .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
     let commits = services::commit(&node, &domain)?
         .subscriber_builder()
         .create()
