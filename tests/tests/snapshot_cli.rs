@@ -4,21 +4,9 @@
 //! input (exit 2, nothing written); a tick past the game's end is noted
 //! on stderr and gets no picture.
 
-use peg_tests::bin;
+use peg_tests::{peg, stderr};
+use std::process::Output;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn peg(args: &[&str], cwd: &Path) -> Output {
-    Command::new(bin("peg"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("peg runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Distinct colours of a decoded PNG.
 fn colours(path: &Path) -> (u32, u32, usize) {

@@ -532,21 +532,26 @@ impl Scenario {
                     message: e.to_string(),
                 })?;
         // Files name paths relative to themselves.
-        for p in [
-            &mut s.terrain.dem,
-            &mut s.terrain.regions,
-            &mut s.terrain.obstacles,
-            &mut s.fis.dir,
-        ]
-        .into_iter()
-        .flatten()
-        {
+        for p in s.paths_mut() {
             if p.is_relative() {
                 *p = origin.dir.join(&*p);
             }
         }
         s.check(&file)?;
         Ok(s)
+    }
+
+    /// Every file name the scenario holds (DEM, layers, fis folder), to
+    /// resolve or rewrite them in one place.
+    pub fn paths_mut(&mut self) -> impl Iterator<Item = &mut PathBuf> {
+        [
+            &mut self.terrain.dem,
+            &mut self.terrain.regions,
+            &mut self.terrain.obstacles,
+            &mut self.fis.dir,
+        ]
+        .into_iter()
+        .flatten()
     }
 
     /// Reads and parses a scenario file.
