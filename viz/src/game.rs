@@ -47,6 +47,24 @@ pub fn game_map_titled(
     render(view, markers, paths, capture, &opts).into_image()
 }
 
+/// The square that marks where an agent's path ends, in its role's colour.
+pub fn draw_final_cell(cv: &mut Canvas, x: f32, y: f32, r: f32, label: &str) {
+    draw_symbol(
+        cv,
+        Shape::Square,
+        x,
+        y,
+        r,
+        palette::role(label),
+        Some((palette::MARKER_EDGE, 1.5)),
+    );
+}
+
+/// The cross that marks a capture.
+pub fn draw_capture(cv: &mut Canvas, x: f32, y: f32, r: f32) {
+    draw_symbol(cv, Shape::Cross, x, y, r * 1.6, INK, Some((WHITE, 1.5)));
+}
+
 /// The whole game map on a canvas.
 pub fn render(
     view: TerrainView<'_>,
@@ -96,28 +114,12 @@ pub fn render(
     for (label, cells) in paths {
         if let Some(&last) = cells.last() {
             let (x, y) = frame.cell_center(last);
-            draw_symbol(
-                &mut cv,
-                Shape::Square,
-                x,
-                y,
-                r,
-                palette::role(label),
-                Some((palette::MARKER_EDGE, 1.5)),
-            );
+            draw_final_cell(&mut cv, x, y, r, label);
         }
     }
     if let Some(c) = capture {
         let (x, y) = frame.cell_center(c);
-        draw_symbol(
-            &mut cv,
-            Shape::Cross,
-            x,
-            y,
-            r * 1.6,
-            INK,
-            Some((WHITE, 1.5)),
-        );
+        draw_capture(&mut cv, x, y, r);
         let rx = (x + r * 1.6 + 4.0) as i32;
         cv.text_halo(rx, (y as i32) - GLYPH / 2, "capture", 1, INK, WHITE);
     }

@@ -171,29 +171,13 @@ pub fn replay_map(pic: &ReplayPicture<'_>) -> RgbImage {
     }
     for t in &pic.tracks {
         let (x, y) = frame.cell_center(t.at(pic.ticks));
-        draw_symbol(
-            &mut cv,
-            Shape::Square,
-            x,
-            y,
-            r,
-            palette::role(&t.label),
-            Some((palette::MARKER_EDGE, 1.5)),
-        );
+        crate::game::draw_final_cell(&mut cv, x, y, r, &t.label);
     }
     for e in &pic.events {
         let (x, y) = frame.cell_center(e.cell);
         let label = match e.kind {
             EventKind::Capture => {
-                draw_symbol(
-                    &mut cv,
-                    Shape::Cross,
-                    x,
-                    y,
-                    r * 1.6,
-                    INK,
-                    Some((WHITE, 1.5)),
-                );
+                crate::game::draw_capture(&mut cv, x, y, r);
                 format!("capture, tick {}", e.tick)
             }
             EventKind::Arrival => {
@@ -468,15 +452,7 @@ impl<'p, 'a> Animator<'p, 'a> {
             let (x, y) = f.cell_center(e.cell);
             match e.kind {
                 EventKind::Capture => {
-                    draw_symbol(
-                        &mut cv,
-                        Shape::Cross,
-                        x,
-                        y,
-                        r * 1.6,
-                        INK,
-                        Some((WHITE, 1.5)),
-                    );
+                    crate::game::draw_capture(&mut cv, x, y, r);
                 }
                 EventKind::Arrival => {
                     cv.circle(x, y, r * 1.9, 3.0, palette::MARKER_EDGE);
