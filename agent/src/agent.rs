@@ -10,6 +10,7 @@ use crate::maps::{self, CELLS, Map, Maps, PursuerMix};
 use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Metazone, Percept, octant_bearing};
+use crate::state::{AgentState, Delta};
 use crate::window::{PERCEPT_RADIUS, Window};
 use peg_learner::reward::{self, Better, Candidate};
 use peg_learner::{Learner, Rates, State};
@@ -113,7 +114,7 @@ impl Memory {
     }
 
     /// Records the agent's arrival at `pos` (as the referee reports it).
-    fn arrive(&mut self, pos: Cell) {
+    pub(crate) fn arrive(&mut self, pos: Cell) {
         if self.last == Some(pos) {
             return;
         }
@@ -129,6 +130,21 @@ impl Memory {
 
     fn visits(&self, c: Cell) -> u32 {
         self.visits.get(&c).copied().unwrap_or(0)
+    }
+
+    /// Marks the window centred on `centre` no-go, all but `destination`,
+    /// and ends the escape (`SPEC §6.5` wetting).
+    pub(crate) fn mark_no_go(&mut self, centre: Cell, destination: Option<Cell>) {
+        let r = PERCEPT_RADIUS;
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let c = Cell::new(centre.x + dx, centre.y + dy);
+                if Some(c) != destination {
+                    self.own_no_go.insert(c);
+                }
+            }
+        }
+        self.unwet = None;
     }
 
     /// The cell one step back along the trail, if there is one.
@@ -205,6 +221,8 @@ pub struct Agent {
     /// Learning modes: the learner and the step waiting for its next state.
     learner: Option<Learner>,
     pending: Option<(State, usize, f64)>,
+    /// What the last decision changed (sent with the move, for restarts).
+    delta: Delta,
 }
 
 /// The target of one decision and how ties are broken (`SPEC §6.4`).
@@ -230,7 +248,47 @@ impl Agent {
             snapshot: None,
             learner,
             pending: None,
+            delta: Delta::default(),
         }
+    }
+
+    /// The agent's whole state (memory, stream position, pending step,
+    /// learner), as a restarted process would need it.
+    pub fn state(&self) -> AgentState {
+        AgentState {
+            memory: self.memory.clone(),
+            rng_pos: self.rng.word_pos(),
+            pending: self.pending,
+            learner: self.learner.clone(),
+        }
+    }
+
+    /// Continues from `st` (a restarted process): the next decision is
+    /// the one the agent that had `st` would have made. A learner in `st`
+    /// replaces the current one (learning modes only).
+    pub fn restore(&mut self, st: AgentState) {
+        let AgentState {
+            memory,
+            rng_pos,
+            pending,
+            learner,
+        } = st;
+        self.memory = Memory::with_capacity();
+        self.memory.visits.extend(memory.visits);
+        self.memory.trail.extend(memory.trail);
+        self.memory.own_no_go.extend(memory.own_no_go);
+        self.memory.unwet = memory.unwet;
+        self.memory.last = memory.last;
+        self.rng.set_word_pos(rng_pos);
+        self.pending = pending;
+        if let Some(l) = learner {
+            self.set_learner(l);
+        }
+    }
+
+    /// What the last [`Agent::decide`] changed in [`Agent::state`].
+    pub fn delta(&self) -> &Delta {
+        &self.delta
     }
 
     /// Starts from saved values instead of new ones (`SPEC §7`: values
@@ -272,6 +330,7 @@ impl Agent {
         // cannot be refused (a refusal would leave the table unchanged).
         let updated = learner.update(s, a, r, next);
         debug_assert!(updated.is_ok(), "learner update refused: {updated:?}");
+        self.delta.update = Some((s, a, learner.value(s, a), learner.rho()));
     }
 
     /// The immediate reward of moving by `m` (`SPEC §7`): the neighbours
@@ -342,6 +401,10 @@ impl Agent {
     /// One OODA step (`SPEC §6`).
     pub fn decide(&mut self, obs: &Observation, w: &Window<'_>) -> Decision {
         let pos = obs.position;
+        self.delta = Delta {
+            arrived: pos,
+            ..Delta::default()
+        };
         self.memory.arrive(pos);
         self.learn_arrival(pos, w);
         self.snapshot = None;
@@ -354,6 +417,9 @@ impl Agent {
             let r = self.reward(pos, m, aim, decision.violations > 0, w);
             self.pending = Some((s, m.index(), r));
         }
+        self.delta.unwet = self.memory.unwet;
+        self.delta.rng_pos = self.rng.word_pos();
+        self.delta.pending = self.pending;
         decision
     }
 
@@ -484,16 +550,8 @@ impl Agent {
     }
 
     fn mark_no_go(&mut self, centre: Cell, destination: Option<Cell>) {
-        let r = PERCEPT_RADIUS;
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let c = Cell::new(centre.x + dx, centre.y + dy);
-                if Some(c) != destination {
-                    self.memory.own_no_go.insert(c);
-                }
-            }
-        }
-        self.memory.unwet = None;
+        self.memory.mark_no_go(centre, destination);
+        self.delta.mark = Some((centre, destination));
     }
 
     /// A step back along the trail (`SPEC §6.4` 3), or no move at all.

@@ -14,10 +14,12 @@ pub mod maps;
 pub mod network;
 pub mod observation;
 pub mod perception;
+pub mod state;
 pub mod window;
 pub mod wire;
 
 pub use agent::{Agent, AgentConfig, Memory, Snapshot};
 pub use network::{Network, NetworkError};
 pub use observation::{Decision, Intel, Observation, StepKind};
+pub use state::{AgentState, Delta, StateError};
 pub use window::Window;

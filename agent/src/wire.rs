@@ -3,8 +3,10 @@
 //! between processes. Pure conversions: no transport here.
 
 use crate::observation::{Intel, Observation, StepKind};
+use crate::state::Delta;
+use peg_learner::State;
 use peg_world::shm::{
-    self, MoveMsg, ObsMsg, SchemaError, intel_kind, move_kind, obs_kind, step_kind,
+    self, MoveMsg, ObsMsg, SchemaError, delta_flag, intel_kind, move_kind, obs_kind, step_kind,
 };
 use peg_world::{Cell, Move};
 
@@ -111,9 +113,40 @@ pub fn move_msg(
     violations: u32,
     delay_high: bool,
     decision_ns: u64,
+    delta: &Delta,
 ) -> MoveMsg {
     let target = step.map(|m| position.step(m));
     let t = target.unwrap_or(Cell::new(0, 0));
+    let mut flags = 0;
+    let (ps, pa, pr) = match delta.pending {
+        Some(p) => {
+            flags |= delta_flag::PENDING;
+            p
+        }
+        None => (State::CLEAR, 0, 0.0),
+    };
+    let (us, ua, uv, urho) = match delta.update {
+        Some(u) => {
+            flags |= delta_flag::UPDATE;
+            u
+        }
+        None => (State::CLEAR, 0, 0.0, 0.0),
+    };
+    let zero = Cell::new(0, 0);
+    let (mark, mark_dest) = match delta.mark {
+        Some((c, d)) => {
+            flags |= delta_flag::MARK;
+            if d.is_some() {
+                flags |= delta_flag::MARK_DEST;
+            }
+            (c, d.unwrap_or(zero))
+        }
+        None => (zero, zero),
+    };
+    if delta.unwet.is_some() {
+        flags |= delta_flag::UNWET;
+    }
+    let unwet = delta.unwet.unwrap_or(zero);
     MoveMsg {
         seq,
         decision_ns,
@@ -129,7 +162,78 @@ pub fn move_msg(
         target_y: t.y,
         violations,
         version: shm::version_bytes(env!("CARGO_PKG_VERSION")),
+        rng_pos_lo: delta.rng_pos as u64,
+        rng_pos_hi: (delta.rng_pos >> 64) as u64,
+        pending_reward: pr,
+        update_value: uv,
+        update_rho: urho,
+        mark_x: mark.x,
+        mark_y: mark.y,
+        mark_dest_x: mark_dest.x,
+        mark_dest_y: mark_dest.y,
+        unwet_x: unwet.x,
+        unwet_y: unwet.y,
+        pending_state: ps.index() as u16,
+        update_state: us.index() as u16,
+        pending_action: pa as u8,
+        update_action: ua as u8,
+        delta_flags: flags,
+        _pad2: 0,
     }
+}
+
+/// The state delta a MOVE message carries; `arrived` is the cell of the
+/// observation it answers.
+pub fn delta(m: &MoveMsg, arrived: Cell) -> Result<Delta, SchemaError> {
+    let f = m.delta_flags;
+    let state = |field: &'static str, v: u16| {
+        State::from_index(v.into()).ok_or(SchemaError::Field {
+            field,
+            value: i64::from(v),
+        })
+    };
+    let action = |field: &'static str, v: u8| {
+        if usize::from(v) < 8 {
+            Ok(usize::from(v))
+        } else {
+            Err(SchemaError::Field {
+                field,
+                value: i64::from(v),
+            })
+        }
+    };
+    let pending = if f & delta_flag::PENDING != 0 {
+        Some((
+            state("pending_state", m.pending_state)?,
+            action("pending_action", m.pending_action)?,
+            m.pending_reward,
+        ))
+    } else {
+        None
+    };
+    let update = if f & delta_flag::UPDATE != 0 {
+        Some((
+            state("update_state", m.update_state)?,
+            action("update_action", m.update_action)?,
+            m.update_value,
+            m.update_rho,
+        ))
+    } else {
+        None
+    };
+    Ok(Delta {
+        arrived,
+        update,
+        mark: (f & delta_flag::MARK != 0).then(|| {
+            (
+                Cell::new(m.mark_x, m.mark_y),
+                (f & delta_flag::MARK_DEST != 0).then(|| Cell::new(m.mark_dest_x, m.mark_dest_y)),
+            )
+        }),
+        unwet: (f & delta_flag::UNWET != 0).then(|| Cell::new(m.unwet_x, m.unwet_y)),
+        rng_pos: u128::from(m.rng_pos_lo) | (u128::from(m.rng_pos_hi) << 64),
+        pending,
+    })
 }
 
 /// The answer a MOVE message carries.
@@ -190,7 +294,36 @@ mod tests {
             2,
             true,
             77,
+            &Delta {
+                arrived: Cell::new(5, 5),
+                update: Some((State::from_index(7).unwrap(), 3, 0.25, -0.5)),
+                mark: Some((Cell::new(1, 2), Some(Cell::new(3, 4)))),
+                unwet: Some(Cell::new(-1, 9)),
+                rng_pos: (7u128 << 64) | 99,
+                pending: Some((State::from_index(300).unwrap(), 7, 1.5)),
+            },
         );
+        let d = delta(&m, Cell::new(5, 5)).unwrap();
+        assert_eq!(d.rng_pos, (7u128 << 64) | 99);
+        assert_eq!(
+            d.update,
+            Some((State::from_index(7).unwrap(), 3, 0.25, -0.5))
+        );
+        assert_eq!(d.mark, Some((Cell::new(1, 2), Some(Cell::new(3, 4)))));
+        assert_eq!(d.unwet, Some(Cell::new(-1, 9)));
+        assert_eq!(d.pending, Some((State::from_index(300).unwrap(), 7, 1.5)));
+        let plain = move_msg(
+            1,
+            1,
+            Cell::new(0, 0),
+            None,
+            StepKind::Greedy,
+            0,
+            false,
+            0,
+            &Delta::default(),
+        );
+        assert_eq!(delta(&plain, Cell::new(0, 0)).unwrap(), Delta::default());
         let a = answer(&m).unwrap();
         assert_eq!(a.target, Some(Cell::new(5, 5).step(Move::ALL[1])));
         assert_eq!(

@@ -132,6 +132,16 @@ impl Learner {
         Ok(Learner { values, rho, rates })
     }
 
+    /// Sets `R(s, a)` and `ρ` to the values an [`Learner::update`] left
+    /// (a restarted agent's copy, kept by the supervisor, follows the
+    /// agent's updates this way). Non-finite values are ignored.
+    pub fn set_entry(&mut self, s: State, a: usize, value: f64, rho: f64) {
+        if a < ACTIONS && value.is_finite() && rho.is_finite() {
+            self.values[s.index()][a] = value;
+            self.rho = rho;
+        }
+    }
+
     pub fn rates(&self) -> Rates {
         self.rates
     }

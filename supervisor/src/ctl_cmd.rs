@@ -1,6 +1,6 @@
 //! `peg ctl`: acts on a running game through its control channel
 //! (CONTRACT: `peg ctl [--game ID] status|restart ROLE|replace ROLE --cmd "..."`).
-//! `status` is answered now; `restart` and `replace` come with the next issue.
+//! `status` and `restart ROLE` are answered now; `replace` is not yet.
 
 use anyhow::{Context, Result, bail};
 use peg_supervisor::processes;
@@ -24,7 +24,8 @@ pub enum Action {
         #[arg(long)]
         json: bool,
     },
-    /// Restart an agent process (not available yet).
+    /// Restart an agent process at the next tick boundary, from its state
+    /// after its last answer (the game goes on as if nothing happened).
     Restart { role: String },
     /// Replace an agent process by another command (not available yet).
     Replace {
@@ -68,8 +69,19 @@ pub fn run(args: CtlArgs) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Action::Restart { role } | Action::Replace { role, .. } => {
-            bail!("peg ctl restart/replace {role}: not available yet (only `status`)")
+        Action::Restart { role } => {
+            let line = processes::ctl_request(&game, base, &format!("restart {role}"))
+                .with_context(|| format!("game `{game}` is not running on this machine"))?;
+            let v: serde_json::Value = serde_json::from_str(&line)
+                .with_context(|| format!("game `{game}` answered `{}`", line.trim()))?;
+            if let Some(e) = v.get("error") {
+                bail!("game `{game}`: {e}");
+            }
+            println!("game {game}: the {role} restarts at the next tick");
+            Ok(ExitCode::SUCCESS)
+        }
+        Action::Replace { role, .. } => {
+            bail!("peg ctl replace {role}: not available yet (only `status` and `restart`)")
         }
     }
 }

@@ -59,6 +59,17 @@ impl Timing {
         self.hist.saturating_record(ns.max(1));
     }
 
+    /// Adds every time recorded in `other` (e.g. the games of a benchmark).
+    pub fn add(&mut self, other: &Timing) {
+        // Same bounds on both sides, so adding cannot fail.
+        let _ = self.hist.add(&other.hist);
+    }
+
+    /// The recorded times, in nanoseconds.
+    pub fn histogram(&self) -> &Histogram<u64> {
+        &self.hist
+    }
+
     /// p50 / p90 / p99 / max in microseconds (zeros before any decision).
     pub fn summary(&self) -> DecisionUs {
         if self.hist.is_empty() {
@@ -334,6 +345,10 @@ impl Observer for () {}
 pub trait Host: Players {
     /// The agent's decision times so far.
     fn decision_us(&self, role: AgentRole) -> DecisionUs;
+    /// How often the agent's process was restarted (multi-process).
+    fn restarts(&self, _role: AgentRole) -> u32 {
+        0
+    }
     /// Decisions slower than the deadline that still counted (in process).
     fn slow_decisions(&self) -> u32 {
         0
@@ -484,7 +499,9 @@ pub fn play_on<H: Host>(
     );
     let mut agents = Roles::default();
     for t in referee.tallies() {
-        agents.set(t.role, AgentResult::from_tally(t, host.decision_us(t.role)));
+        let mut r = AgentResult::from_tally(t, host.decision_us(t.role));
+        r.restarts = host.restarts(t.role);
+        agents.set(t.role, r);
     }
     let hash = referee.trajectory_hash();
     let result = GameResult {

@@ -30,6 +30,14 @@ pub struct LayoutArgs {
     /// How long the supervisor spins before blocking on the agents' answers.
     #[arg(long, value_name = "US", default_value_t = 200, hide = true)]
     pub spin_us: u64,
+    /// Restart an agent process that dies at most this often (per agent);
+    /// one more crash ends the game with an error.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub max_restarts: u32,
+    /// Wait this long before restarting a crashed agent, doubled with each
+    /// of its crashes (capped at 5 s).
+    #[arg(long, value_name = "MS", default_value_t = 0)]
+    pub restart_backoff_ms: u64,
 }
 
 impl LayoutArgs {
@@ -56,6 +64,10 @@ impl LayoutArgs {
             deadline,
             spin: Duration::from_micros(self.spin_us),
             base: peg_ipc::BASE_DIR.into(),
+            restart: processes::RestartPolicy {
+                max_restarts: self.max_restarts,
+                backoff: Duration::from_millis(self.restart_backoff_ms),
+            },
         })
     }
 }

@@ -6,6 +6,7 @@
 //!
 //! It must not contain model logic that belongs to world or agent.
 
+pub mod bench;
 pub mod game;
 pub mod learning;
 pub mod mcap_export;

@@ -1,5 +1,6 @@
 //! `peg`: the command users run (CONTRACT.md, "Commands").
 
+mod bench_cmd;
 mod ctl_cmd;
 mod fis_cmd;
 mod layout_args;
@@ -27,6 +28,8 @@ enum Command {
     Run(run_cmd::RunArgs),
     /// Run the same game N times, each run learning from the previous one's values.
     Learn(learn_cmd::LearnArgs),
+    /// Decision latency, turn overhead and wall time, multi-process against in process.
+    Bench(bench_cmd::BenchArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
     Render(render_cmd::RenderArgs),
     /// Re-render a recorded game (map.png, distance.png, game.gif), check it, export MCAP.
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(a) => run_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),
+        Command::Bench(a) => bench_cmd::run(a),
         Command::Learn(a) => learn_cmd::run(a),
         Command::Replay(a) => replay_cmd::run(a),
         Command::Ctl(a) => ctl_cmd::run(a),

@@ -29,7 +29,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use peg_agent::{AgentConfig, Observation, wire};
+use peg_agent::{AgentConfig, AgentState, Observation, wire};
 use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
 use peg_learner::{Learner, Rates, values};
 use peg_world::scenario::AgentRole;
@@ -144,6 +144,27 @@ pub struct Launch {
     pub spin: Duration,
     /// Base folder of the iceoryx2 domains (`peg_ipc::BASE_DIR`).
     pub base: PathBuf,
+    /// What to do when an agent process dies (`docs/processes.md`, "Restarts").
+    pub restart: RestartPolicy,
+}
+
+/// Restarts of agent processes that die during a game: each is restarted
+/// from the state after its last answer, at most `max_restarts` times per
+/// agent (a crash beyond that ends the game with an error), after
+/// `backoff` doubled per earlier crash of that agent (capped at 5 s).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RestartPolicy {
+    pub max_restarts: u32,
+    pub backoff: Duration,
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        RestartPolicy {
+            max_restarts: 3,
+            backoff: Duration::ZERO,
+        }
+    }
 }
 
 /// One process of the game, as `peg ctl status` shows it.
@@ -191,6 +212,43 @@ struct Seat {
     answer: Option<MoveMsg>,
     /// Learning modes: the value services and the values both ways.
     learn: Option<LearnSeat>,
+    /// Its command line (program and own options), for restarts.
+    argv: Vec<String>,
+    /// The agent's state after its last answer (`AgentState::apply` of
+    /// each answer's delta): what a restarted process continues from.
+    state: AgentState,
+    /// The newest observations sent, `(seq, cell)`, to apply late answers' deltas.
+    sent: Vec<(u64, Cell)>,
+    /// Restarts so far (crashes and `peg ctl restart`), and crashes alone.
+    restarts: u32,
+    crashes: u32,
+    /// The publisher of the last state handed to a restarted process.
+    restore: Option<Publisher<ipc::Service, [u8], ()>>,
+}
+
+impl Seat {
+    /// Takes every message waiting on `move/<role>`: each MOVE's delta goes
+    /// into the state copy, and the answer to `seq` is kept.
+    fn drain(&mut self, seq: u64) {
+        while let Ok(Some(m)) = self.moves.receive() {
+            if m.kind != move_kind::MOVE {
+                continue;
+            }
+            let at = self.sent.iter().find(|(q, _)| *q == m.seq).map(|(_, c)| *c);
+            match at.map(|c| wire::delta(&m, c)) {
+                Some(Ok(d)) => self.state.apply(&d),
+                Some(Err(e)) => {
+                    tracing::warn!(role = self.role.name(), error = %e, "bad state delta")
+                }
+                None => {
+                    tracing::warn!(role = self.role.name(), seq = m.seq, "answer to no request")
+                }
+            }
+            if m.seq == seq {
+                self.answer = Some(*m);
+            }
+        }
+    }
 }
 
 /// A learning agent's values: sent at the start, received at the end.
@@ -243,6 +301,9 @@ pub struct MultiProcess {
     /// long to wait for the agents' learned values.
     identity: String,
     finish_timeout: Duration,
+    restart: RestartPolicy,
+    /// `peg ctl restart ROLE` requests, done at the next tick boundary.
+    requests: Arc<Mutex<Vec<String>>>,
     node: Option<Node<ipc::Service>>,
     domain: Domain,
     _lock: OwnerLock,
@@ -346,7 +407,8 @@ impl MultiProcess {
                 state: "starting".into(),
             }],
         }));
-        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone())?;
+        let requests = Arc::new(Mutex::new(Vec::new()));
+        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone(), requests.clone())?;
         let mut host = MultiProcess {
             seats: Vec::new(),
             wake,
@@ -361,6 +423,8 @@ impl MultiProcess {
             stats: TurnStats::default(),
             identity: String::new(),
             finish_timeout: launch.attach_timeout,
+            restart: launch.restart,
+            requests,
             node: None,
             domain,
             _lock: lock,
@@ -395,6 +459,7 @@ impl MultiProcess {
                 .subscriber_builder()
                 .create()
                 .map_err(|e| iox("move subscriber")(&e))?;
+            let mut start_learner = None;
             let learn = match AgentConfig::from_scenario(scenario, a.role)
                 .and_then(|cfg| Some((cfg.learning?, cfg)))
             {
@@ -406,6 +471,7 @@ impl MultiProcess {
                         .map(|(_, l)| l.clone())
                         .or_else(|| cfg.new_learner())
                         .expect("a learning agent has a learner");
+                    start_learner = Some(learner.clone());
                     let start = values::encode(&learner, &host.identity, role).map_err(|e| {
                         GameError::Scenario {
                             label: "scenario".into(),
@@ -450,6 +516,12 @@ impl MultiProcess {
                 timing: Timing::default(),
                 answer: None,
                 learn,
+                argv: launch.commands.agent(a.role).to_vec(),
+                state: AgentState::initial(start_learner),
+                sent: Vec::with_capacity(4),
+                restarts: 0,
+                crashes: 0,
+                restore: None,
             });
         }
         // The world's terrain, checked; then the agents' hellos.
@@ -594,6 +666,147 @@ impl MultiProcess {
         Ok(self.procs.len() - 1)
     }
 
+    /// Restarts the agent of seat `i` from its last committed state
+    /// (`docs/processes.md`, "Restarts"): cleans up the dead process's
+    /// iceoryx2 resources, starts the same command line with `--resume`,
+    /// waits for its hello and sends it the state on `restore/<role>`. A
+    /// crash (`crash`) beyond the policy's limit is an error instead.
+    fn restart(&mut self, i: usize, why: &str, crash: bool) -> Result<(), String> {
+        let role = self.seats[i].role.name();
+        let old = self.seats[i].proc;
+        let cmd = self.procs[old].cmd.clone();
+        let crashes = self.seats[i].crashes;
+        if crash && crashes > self.restart.max_restarts {
+            return Err(format!(
+                "the {role} process `{cmd}` {why}, its crash number {crashes}; giving up \
+                 (the restart policy allows {} restarts, --max-restarts)",
+                self.restart.max_restarts
+            ));
+        }
+        self.seats[i].restarts += 1;
+        tracing::warn!(
+            role,
+            why,
+            restarts = self.seats[i].restarts,
+            "restarting the agent"
+        );
+        if crash && !self.restart.backoff.is_zero() {
+            let factor = 1u32 << crashes.saturating_sub(1).min(16);
+            std::thread::sleep(
+                self.restart
+                    .backoff
+                    .saturating_mul(factor)
+                    .min(Duration::from_secs(5)),
+            );
+        }
+        // Make sure it is gone and reaped, then free its ports.
+        let p = &mut self.procs[old];
+        if p.poll().is_none() {
+            let _ = p.child.kill();
+            p.exited = p.child.wait().ok();
+        }
+        if let Some(node) = &self.node {
+            let c = node.try_cleanup_dead_nodes();
+            tracing::debug!(
+                role,
+                cleanups = c.cleanups,
+                failed = c.failed_cleanups,
+                "dead nodes"
+            );
+        }
+        self.seats[i].restore = None;
+        let game = self.domain.game().to_string();
+        let argv = self.seats[i].argv.clone();
+        let new = self
+            .spawn(role, &argv, &["--game", &game, "--role", role, "--resume"])
+            .map_err(|e| e.to_string())?;
+        // The new process takes the old one's place.
+        self.procs.swap_remove(old);
+        self.status
+            .lock()
+            .expect("status lock")
+            .processes
+            .swap_remove(old + 1);
+        debug_assert_eq!(new, self.procs.len());
+        let lost = |what: String| format!("the {role} process `{cmd}` (restarted): {what}");
+        let deadline = Instant::now() + self.finish_timeout;
+        let mut hello = None;
+        {
+            let moves = &self.seats[i].moves;
+            let p = &mut self.procs[old];
+            let got = wait_for(
+                &self.wake,
+                deadline,
+                Duration::ZERO,
+                || {
+                    while let Ok(Some(m)) = moves.receive() {
+                        if m.kind == move_kind::HELLO {
+                            hello = Some(*m);
+                        }
+                    }
+                    hello.is_some()
+                },
+                || p.poll().is_some(),
+            )
+            .map_err(|e| lost(e.to_string()))?;
+            match got {
+                Waited::Ready => {}
+                Waited::TimedOut => {
+                    return Err(lost(format!(
+                        "did not attach within {} ms",
+                        self.finish_timeout.as_millis()
+                    )));
+                }
+                Waited::Stopped => {
+                    return Err(lost(match p.poll() {
+                        Some(st) => format!("exited ({st}) before it attached"),
+                        None => "interrupted".into(),
+                    }));
+                }
+            }
+        }
+        let m = hello.expect("ready means a hello");
+        shm::check_protocol(m.protocol).map_err(|e| lost(e.to_string()))?;
+        let s = &mut self.seats[i];
+        let bytes = s
+            .state
+            .encode(&self.identity, role)
+            .map_err(|e| lost(e.to_string()))?;
+        let node = self.node.as_ref().expect("a running game has its node");
+        let publisher = services::values(node, &self.domain, &shm::restore_service(role))
+            .map_err(|e| lost(e.to_string()))?
+            .publisher_builder()
+            .initial_max_slice_len(bytes.len())
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| lost(format!("restore publisher: {e:?}")))?;
+        publisher
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| lost(format!("restore loan: {e:?}")))?
+            .write_from_slice(&bytes)
+            .send()
+            .map_err(|e| lost(format!("restore send: {e:?}")))?;
+        s.restore = Some(publisher);
+        let _ = s.obs_ready.notify();
+        self.set_state(old, "running");
+        tracing::info!(role, bytes = bytes.len(), "agent restarted from its state");
+        Ok(())
+    }
+
+    /// Does the `peg ctl` requests that came since the last tick.
+    fn serve_requests(&mut self) -> Result<(), String> {
+        let reqs: Vec<String> = std::mem::take(&mut *self.requests.lock().expect("requests"));
+        for r in reqs {
+            if let Some(role) = r.strip_prefix("restart ") {
+                let Some(i) = self.seats.iter().position(|s| s.role.name() == role) else {
+                    continue;
+                };
+                self.restart(i, "restart requested by peg ctl", false)?;
+            }
+        }
+        Ok(())
+    }
+
     fn set_state(&self, proc: usize, state: &str) {
         if let Some(p) = self
             .status
@@ -613,6 +826,14 @@ impl MultiProcess {
     /// Turn and overhead times so far.
     pub fn stats(&self) -> &TurnStats {
         &self.stats
+    }
+
+    /// The decision times `role`'s process reported so far (for the benchmark).
+    pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
+        self.seats
+            .iter()
+            .find(|s| s.role == role)
+            .map(|s| &s.timing)
     }
 
     /// The processes and their states (what `peg ctl status` shows).
@@ -746,10 +967,16 @@ impl Players for MultiProcess {
         &mut self,
         asks: &[(AgentRole, Observation)],
     ) -> Vec<Result<Proposal, PlayerFault>> {
+        if let Err(e) = self.serve_requests() {
+            return asks
+                .iter()
+                .map(|_| Err(PlayerFault::Lost(e.clone())))
+                .collect();
+        }
         self.seq += 1;
         let seq = self.seq;
         let mut idx = Vec::with_capacity(asks.len());
-        let sent = Instant::now();
+        let mut sent = Instant::now();
         for (role, obs) in asks {
             let Some(i) = self.seats.iter().position(|s| s.role == *role) else {
                 return asks
@@ -764,6 +991,10 @@ impl Players for MultiProcess {
             };
             let s = &mut self.seats[i];
             s.answer = None;
+            if s.sent.len() == 4 {
+                s.sent.remove(0);
+            }
+            s.sent.push((seq, obs.position));
             if let Err(e) = s
                 .obs
                 .send_copy(wire::obs_msg(obs, seq))
@@ -777,24 +1008,64 @@ impl Players for MultiProcess {
             idx.push(i);
         }
         let proc_of: Vec<usize> = idx.iter().map(|&i| self.seats[i].proc).collect();
-        let seats = &mut self.seats;
-        let procs = &mut self.procs;
-        let ready = || {
-            let mut all = true;
-            for &i in &idx {
-                let s = &mut seats[i];
-                while let Ok(Some(m)) = s.moves.receive() {
-                    // Late answers to earlier ticks are dropped.
-                    if m.seq == seq && m.kind == move_kind::MOVE {
-                        s.answer = Some(*m);
-                    }
+        let mut restarted = false;
+        let waited = loop {
+            let seats = &mut self.seats;
+            let procs = &mut self.procs;
+            let ready = || {
+                let mut all = true;
+                for &i in &idx {
+                    // Late answers to earlier ticks only update the state copy.
+                    seats[i].drain(seq);
+                    all &= seats[i].answer.is_some();
                 }
-                all &= s.answer.is_some();
+                all
+            };
+            let give_up = || proc_of.iter().any(|&p| procs[p].poll().is_some());
+            let waited = wait_for(&self.wake, sent + self.deadline, self.spin, ready, give_up);
+            if waited.is_err() || peg_ipc::stop_requested() {
+                break waited;
             }
-            all
+            // An agent that died without answering is restarted from its
+            // last committed state and asked again (a fresh deadline).
+            let mut dead = Vec::new();
+            for (k, &i) in idx.iter().enumerate() {
+                let s = &mut self.seats[i];
+                s.drain(seq);
+                if s.answer.is_none()
+                    && let Some(st) = self.procs[s.proc].poll()
+                {
+                    dead.push((k, i, st));
+                }
+            }
+            if dead.is_empty() {
+                break waited;
+            }
+            for (k, i, st) in dead {
+                self.seats[i].crashes += 1;
+                if let Err(e) = self.restart(i, &format!("exited ({st})"), true) {
+                    return asks
+                        .iter()
+                        .map(|_| Err(PlayerFault::Lost(e.clone())))
+                        .collect();
+                }
+                let s = &mut self.seats[i];
+                if let Err(e) = s
+                    .obs
+                    .send_copy(wire::obs_msg(&asks[k].1, seq))
+                    .map(|_| s.obs_ready.notify())
+                {
+                    let why = format!("observation not sent after the restart: {e:?}");
+                    return asks
+                        .iter()
+                        .map(|_| Err(PlayerFault::Lost(why.clone())))
+                        .collect();
+                }
+            }
+            restarted = true;
+            sent = Instant::now();
         };
-        let give_up = || proc_of.iter().any(|&p| procs[p].poll().is_some());
-        let waited = wait_for(&self.wake, sent + self.deadline, self.spin, ready, give_up);
+        let all_in_time = !restarted;
         let turn = sent.elapsed();
         let mut slowest = 0u64;
         let mut all_in = true;
@@ -832,7 +1103,7 @@ impl Players for MultiProcess {
             };
             out.push(answer);
         }
-        if all_in {
+        if all_in && all_in_time {
             self.stats.turn.record(turn);
             self.stats
                 .overhead
@@ -843,6 +1114,13 @@ impl Players for MultiProcess {
 }
 
 impl Host for MultiProcess {
+    fn restarts(&self, role: AgentRole) -> u32 {
+        self.seats
+            .iter()
+            .find(|s| s.role == role)
+            .map_or(0, |s| s.restarts)
+    }
+
     fn decision_us(&self, role: AgentRole) -> DecisionUs {
         self.seats
             .iter()
@@ -1007,7 +1285,11 @@ struct CtlServer {
 }
 
 impl CtlServer {
-    fn start(path: &Path, status: Arc<Mutex<Status>>) -> Result<CtlServer, ProcessError> {
+    fn start(
+        path: &Path,
+        status: Arc<Mutex<Status>>,
+        requests: Arc<Mutex<Vec<String>>>,
+    ) -> Result<CtlServer, ProcessError> {
         let _ = std::fs::remove_file(path);
         let listener = UnixListener::bind(path).map_err(|source| ProcessError::Io {
             path: path.to_path_buf(),
@@ -1023,7 +1305,7 @@ impl CtlServer {
                         break;
                     }
                     if let Ok(c) = conn {
-                        let _ = serve(c, &status);
+                        let _ = serve(c, &status, &requests);
                     }
                 }
             })
@@ -1049,7 +1331,11 @@ impl CtlServer {
     }
 }
 
-fn serve(c: UnixStream, status: &Mutex<Status>) -> std::io::Result<()> {
+fn serve(
+    c: UnixStream,
+    status: &Mutex<Status>,
+    requests: &Mutex<Vec<String>>,
+) -> std::io::Result<()> {
     c.set_read_timeout(Some(Duration::from_secs(2)))?;
     c.set_write_timeout(Some(Duration::from_secs(2)))?;
     let mut line = String::new();
@@ -1057,8 +1343,26 @@ fn serve(c: UnixStream, status: &Mutex<Status>) -> std::io::Result<()> {
     let reply = match line.trim() {
         "status" => serde_json::to_string(&*status.lock().expect("status lock"))
             .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}")),
+        r if r.starts_with("restart ") => {
+            let role = r["restart ".len()..].trim();
+            let known = status
+                .lock()
+                .expect("status lock")
+                .processes
+                .iter()
+                .any(|p| p.role == role && p.role != "world" && p.role != "supervisor");
+            if known {
+                requests
+                    .lock()
+                    .expect("requests")
+                    .push(format!("restart {role}"));
+                serde_json::json!({"ok": true, "restart": role, "at": "next tick"}).to_string()
+            } else {
+                serde_json::json!({"error": format!("no agent `{role}` in this game")}).to_string()
+            }
+        }
         other => serde_json::json!({
-            "error": format!("`{other}` is not available yet (only `status`)")
+            "error": format!("`{other}` is not available yet (only `status` and `restart ROLE`)")
         })
         .to_string(),
     };

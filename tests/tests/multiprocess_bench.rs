@@ -33,6 +33,7 @@ fn launch(game: &str) -> Launch {
         deadline: Duration::from_secs(2),
         spin: Duration::from_micros(200),
         base: peg_ipc::BASE_DIR.into(),
+        restart: Default::default(),
     }
 }
 

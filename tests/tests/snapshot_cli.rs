@@ -5,8 +5,8 @@
 //! on stderr and gets no picture.
 
 use peg_tests::{peg, stderr};
-use std::process::Output;
 use std::path::Path;
+use std::process::Output;
 
 /// Distinct colours of a decoded PNG.
 fn colours(path: &Path) -> (u32, u32, usize) {

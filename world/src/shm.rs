@@ -18,8 +18,10 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// The message protocol version. Bump with any change to a payload or to
 /// the meaning of a field; the type names below carry the payload layout's
-/// version (2 added [`obs_kind::FINISH`] and the value services, no layout change).
-pub const PROTOCOL: u32 = 2;
+/// version (2 added [`obs_kind::FINISH`] and the value services, no layout
+/// change; 3 added the state delta to [`MoveMsg`], `peg/move.v2`, and the
+/// `restore/<role>` service).
+pub const PROTOCOL: u32 = 3;
 
 /// Alignment of the terrain slice (the heights are its first bytes).
 pub const TERRAIN_ALIGN: usize = 8;
@@ -56,6 +58,13 @@ pub fn move_service(role: &str) -> String {
 /// the bytes of a value file (`peg_learner::values`, checksummed).
 pub fn values_service(role: &str) -> String {
     format!("values/{role}")
+}
+
+/// Publish-subscribe `[u8]`: supervisor → a restarted agent of `role`
+/// (started with `--resume`), once after its hello: the agent state to
+/// continue from (`peg_agent::AgentState::encode`).
+pub fn restore_service(role: &str) -> String {
+    format!("restore/{role}")
 }
 
 /// Publish-subscribe `[u8]`, learning modes: the agent of `role` →
@@ -265,11 +274,21 @@ pub mod step_kind {
     pub const UNWET: u8 = 3;
 }
 
-/// An agent's answer: its move, its own decision time, and (next issue)
-/// the state it needs to survive a restart.
+/// [`MoveMsg::delta_flags`] bits: which optional parts of the state delta are set.
+pub mod delta_flag {
+    pub const PENDING: u8 = 1;
+    pub const UPDATE: u8 = 2;
+    pub const MARK: u8 = 4;
+    pub const MARK_DEST: u8 = 8;
+    pub const UNWET: u8 = 16;
+}
+
+/// An agent's answer: its move, its own decision time, and what the
+/// decision changed in its state (`peg_agent::Delta`), so that the
+/// supervisor can hand a restarted agent the state after its last answer.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("peg/move.v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("peg/move.v2")]
 pub struct MoveMsg {
     /// The `seq` of the observation answered (0 for HELLO).
     pub seq: u64,
@@ -289,6 +308,29 @@ pub struct MoveMsg {
     pub violations: u32,
     /// The agent's crate version, NUL-padded ASCII (HELLO).
     pub version: [u8; 16],
+    /// State delta (MOVE): the FIS-input stream's word position after the
+    /// decision, low and high halves.
+    pub rng_pos_lo: u64,
+    pub rng_pos_hi: u64,
+    /// The pending learning step's reward (flag PENDING).
+    pub pending_reward: f64,
+    /// `R(s, a)` and `ρ` after the update the decision completed (flag UPDATE).
+    pub update_value: f64,
+    pub update_rho: f64,
+    /// The wetted window marked no-go (flag MARK) and its kept destination (MARK_DEST).
+    pub mark_x: i32,
+    pub mark_y: i32,
+    pub mark_dest_x: i32,
+    pub mark_dest_y: i32,
+    /// The escape's centre after the decision (flag UNWET).
+    pub unwet_x: i32,
+    pub unwet_y: i32,
+    pub pending_state: u16,
+    pub update_state: u16,
+    pub pending_action: u8,
+    pub update_action: u8,
+    pub delta_flags: u8,
+    pub _pad2: u8,
 }
 
 /// [`GameState::outcome`] values.
@@ -392,8 +434,9 @@ pub mod services {
         small(node, d, &move_service(role), 1, 0)
     }
 
-    /// `values/<role>` and `learned/<role>` (learning modes): one value
-    /// file each way, one publisher, one subscriber.
+    /// `values/<role>`, `learned/<role>` (learning modes) and
+    /// `restore/<role>`: one value file or agent state each way, one
+    /// publisher, one subscriber.
     pub fn values(node: &IpcNode, d: &Domain, name: &str) -> Result<PubSub<[u8]>, IpcError> {
         node.service_builder(&d.service(name)?)
             .publish_subscribe::<[u8]>()

@@ -49,6 +49,17 @@ struct Args {
     /// Test hook: announce this protocol version instead of ours.
     #[arg(long, value_name = "N", hide = true)]
     protocol: Option<u32>,
+    /// A restart (appended by the supervisor): continue from the state
+    /// the supervisor sends on `restore/<role>` after the hello.
+    #[arg(long)]
+    resume: bool,
+    /// Test hook: exit with status 3 after its first decision on tick N or
+    /// later, before answering (a first process only, unless --crash-on-resume).
+    #[arg(long, value_name = "N", hide = true)]
+    crash_at_tick: Option<u32>,
+    /// Test hook: --crash-at-tick applies to restarted processes too.
+    #[arg(long, hide = true)]
+    crash_on_resume: bool,
 }
 
 fn parse_role(s: &str) -> Result<AgentRole, String> {
@@ -186,6 +197,17 @@ fn run(args: &Args) -> Result<()> {
         )),
         None => None,
     };
+    // A restart: the state to continue from comes after the hello.
+    let restore = if args.resume {
+        Some(
+            services::values(&node, &domain, &shm::restore_service(role))?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("restore subscriber")(&e))?,
+        )
+    } else {
+        None
+    };
     let hello = MoveMsg {
         protocol: args.protocol.unwrap_or(shm::PROTOCOL),
         kind: move_kind::HELLO,
@@ -208,7 +230,31 @@ fn run(args: &Args) -> Result<()> {
     // The scenario identity the start values were saved under, echoed in
     // the learned values.
     let mut identity = String::new();
-    if let (Some(rates), Some((start, _))) = (rates, &learn_ports) {
+    if let Some(restore) = &restore {
+        let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+        match wait_for(
+            &obs_ready,
+            deadline,
+            spin,
+            || restore.has_samples().unwrap_or(false),
+            || false,
+        )? {
+            Waited::Ready => {}
+            Waited::Stopped => return Ok(()),
+            Waited::TimedOut => bail!(
+                "no state to resume from within {} ms",
+                args.attach_timeout_ms
+            ),
+        }
+        let sample = restore
+            .receive()
+            .map_err(|e| iox("restore receive")(&e))?
+            .context("the state to resume from vanished")?;
+        let (state, id) = peg_agent::AgentState::decode(sample.payload(), role, rates)?;
+        identity = id;
+        agent.restore(state);
+        tracing::info!(role, "resumed from the supervisor's state");
+    } else if let (Some(rates), Some((start, _))) = (rates, &learn_ports) {
         let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
         match wait_for(
             &obs_ready,
@@ -286,6 +332,11 @@ fn run(args: &Args) -> Result<()> {
         let started = Instant::now();
         let d = agent.decide(&o, &window);
         let took = started.elapsed();
+        if args.crash_at_tick.is_some_and(|t| m.tick >= t) && (!args.resume || args.crash_on_resume)
+        {
+            tracing::warn!(role, tick = m.tick, "test hook: crashing");
+            std::process::exit(3);
+        }
         if let Some(ms) = args.delay_ms {
             std::thread::sleep(Duration::from_millis(ms));
         }
@@ -298,6 +349,7 @@ fn run(args: &Args) -> Result<()> {
             d.violations,
             d.delay_high,
             took.as_nanos() as u64,
+            agent.delta(),
         ))?;
     }
 }

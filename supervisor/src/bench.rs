@@ -1,0 +1,383 @@
+//! `peg bench`: the same games in both process layouts, timed
+//! (CONTRACT: the Bench object).
+//!
+//! For each seed the game is played in process, then one process per role;
+//! their trajectory hashes must be equal, or the bench measured two
+//! different games and fails ([`BenchError::Differs`]). Collected into
+//! hdrhistograms over all games:
+//!
+//! - each agent's decision time, measured inside the agent around
+//!   `Agent::decide` only (multi-process: the agent process's own clock, as
+//!   it reports in its answer; in process: [`InProcess`]'s);
+//! - the turn time the supervisor sees: multi-process from the first
+//!   observation sent to the last answer in, in process around the tick's
+//!   `decide_all` (the agents decide one after the other);
+//! - the multi-process overhead per turn: turn time minus the slower
+//!   agent's decision (what the transport and the wake-ups cost);
+//! - each layout's wall time per game (multi-process: processes started,
+//!   game played, processes stopped; in process: agents built, game played);
+//! - an agent's attach time (start to terrain in hand and agent built) on a
+//!   300 x 300 and a 3000 x 3000 terrain.
+
+use crate::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
+use crate::processes::{Launch, MultiProcess, ProcessError};
+use crate::referee::{PlayerFault, Players, Proposal, Tick};
+use crate::result::DecisionUs;
+use peg_agent::Observation;
+use peg_learner::Learner;
+use peg_world::scenario::AgentRole;
+use peg_world::{Cell, Scenario, Terrain, build_terrain};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+/// Why a bench could not run to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Game(#[from] GameError),
+    #[error(transparent)]
+    Process(#[from] ProcessError),
+    #[error(transparent)]
+    Terrain(#[from] peg_world::ScenarioError),
+    /// The two layouts played different games: the figures would compare
+    /// different work.
+    #[error(
+        "seed {seed}: the layouts played different games (trajectory hash in process {in_process}, multi-process {multi_process})"
+    )]
+    Differs {
+        seed: u64,
+        in_process: String,
+        multi_process: String,
+    },
+}
+
+/// p50 and p99 in microseconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct P50P99 {
+    pub p50: f64,
+    pub p99: f64,
+}
+
+impl From<DecisionUs> for P50P99 {
+    fn from(d: DecisionUs) -> Self {
+        P50P99 {
+            p50: d.p50,
+            p99: d.p99,
+        }
+    }
+}
+
+/// One figure per process layout.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Layouts<T> {
+    pub multi_process: T,
+    pub in_process: T,
+}
+
+/// One agent's figures.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct AgentBench {
+    /// Measured inside the agent process (the multi-process games).
+    pub decision_us: DecisionUs,
+    /// The same games' decisions in process (not in CONTRACT; added).
+    pub decision_us_in_process: DecisionUs,
+    /// Decisions timed (multi-process).
+    pub decisions: u64,
+}
+
+/// The Bench object of CONTRACT (`peg bench --json`), for one transport.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BenchReport {
+    pub games: u64,
+    /// Turns (ticks) of all games (equal in both layouts).
+    pub turns: u64,
+    /// By role name (`evader`, `pursuer`; `rover` in single modes).
+    pub agents: BTreeMap<String, AgentBench>,
+    pub turn_us: Layouts<P50P99>,
+    pub ipc_overhead_us: P50P99,
+    pub wall_s: Layouts<f64>,
+    /// An agent's attach time by terrain side ("300", "3000"): the slower
+    /// agent of the game, in milliseconds.
+    pub attach_ms: BTreeMap<String, f64>,
+    /// The transport measured (not in CONTRACT; added).
+    pub transport: String,
+    /// The first seed; game `i` plays seed `seed + i`.
+    pub seed: u64,
+}
+
+/// The raw histograms behind a [`BenchReport`] (for the pictures).
+#[derive(Debug, Clone, Default)]
+pub struct BenchTimings {
+    /// Multi-process decision times per role.
+    pub decisions: Vec<(AgentRole, Timing)>,
+    pub turn: Layouts<Timing>,
+    pub overhead: Timing,
+}
+
+/// What to bench.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    pub games: u64,
+    /// Terrain sides for the attach times (CONTRACT: 300 and 3000).
+    pub attach_sides: Vec<u32>,
+    /// How to start the processes; its `game` is the prefix of the game ids.
+    pub launch: Launch,
+}
+
+/// Something happened (for a progress bar): one step of [`steps`].
+pub type Progress<'a> = &'a mut dyn FnMut(&str);
+
+/// The number of progress steps of a bench.
+pub fn steps(opts: &BenchOptions) -> u64 {
+    2 * opts.games + opts.attach_sides.len() as u64
+}
+
+/// Runs the bench of `scenario` (its seed is the first game's).
+pub fn run(
+    scenario: &Scenario,
+    label: &str,
+    opts: &BenchOptions,
+    progress: Progress<'_>,
+) -> Result<(BenchReport, BenchTimings), BenchError> {
+    let roles: Vec<AgentRole> = scenario
+        .game_agents()
+        .map_err(|(field, message)| GameError::Scenario {
+            label: label.to_string(),
+            field,
+            message,
+        })?
+        .iter()
+        .map(|a| a.role)
+        .collect();
+    let mut t = BenchTimings {
+        decisions: roles.iter().map(|&r| (r, Timing::default())).collect(),
+        ..BenchTimings::default()
+    };
+    let mut in_decisions: Vec<(AgentRole, Timing)> =
+        roles.iter().map(|&r| (r, Timing::default())).collect();
+    let mut wall = Layouts::<Duration>::default();
+    let mut turns = 0u64;
+    for i in 0..opts.games {
+        let s = Scenario {
+            seed: scenario.seed.wrapping_add(i),
+            ..scenario.clone()
+        };
+        let terrain = build_terrain(&s, label)?;
+        let game_opts = GameOptions {
+            game: format!("{}-{i}", opts.launch.game),
+            deadline: Some(opts.launch.deadline),
+            ..GameOptions::default()
+        };
+
+        progress(&format!("seed {} in process", s.seed));
+        let t0 = Instant::now();
+        let (a, turn, dec) = play_in_process(&s, &terrain, label, &game_opts, &roles)?;
+        wall.in_process += t0.elapsed();
+        t.turn.in_process.add(&turn);
+        for ((_, acc), (_, d)) in in_decisions.iter_mut().zip(&dec) {
+            acc.add(d);
+        }
+
+        progress(&format!("seed {} multi-process", s.seed));
+        let launch = Launch {
+            game: game_opts.game.clone(),
+            ..opts.launch.clone()
+        };
+        let t0 = Instant::now();
+        let (b, stats, dec) = play_multi_process(&s, &terrain, label, &game_opts, &launch, &roles)?;
+        wall.multi_process += t0.elapsed();
+        t.turn.multi_process.add(&stats.turn);
+        t.overhead.add(&stats.overhead);
+        for ((_, acc), (_, d)) in t.decisions.iter_mut().zip(&dec) {
+            acc.add(d);
+        }
+
+        if a.result.trajectory_hash != b.result.trajectory_hash {
+            return Err(BenchError::Differs {
+                seed: s.seed,
+                in_process: a.result.trajectory_hash,
+                multi_process: b.result.trajectory_hash,
+            });
+        }
+        turns += u64::from(b.result.ticks);
+    }
+
+    let mut attach_ms = BTreeMap::new();
+    for &side in &opts.attach_sides {
+        progress(&format!("attach on {side} x {side}"));
+        let ms = attach(scenario, side, label, &opts.launch)?;
+        attach_ms.insert(side.to_string(), ms);
+    }
+
+    let agents = t
+        .decisions
+        .iter()
+        .zip(&in_decisions)
+        .map(|((role, m), (_, p))| {
+            (
+                role.name().to_string(),
+                AgentBench {
+                    decision_us: m.summary(),
+                    decision_us_in_process: p.summary(),
+                    decisions: m.histogram().len(),
+                },
+            )
+        })
+        .collect();
+    let report = BenchReport {
+        games: opts.games,
+        turns,
+        agents,
+        turn_us: Layouts {
+            multi_process: t.turn.multi_process.summary().into(),
+            in_process: t.turn.in_process.summary().into(),
+        },
+        ipc_overhead_us: t.overhead.summary().into(),
+        wall_s: Layouts {
+            multi_process: wall.multi_process.as_secs_f64(),
+            in_process: wall.in_process.as_secs_f64(),
+        },
+        attach_ms,
+        transport: "iceoryx2".into(),
+        seed: scenario.seed,
+    };
+    Ok((report, t))
+}
+
+type Played = (crate::GameReport, Timing, Vec<(AgentRole, Timing)>);
+type PlayedMulti = (
+    crate::GameReport,
+    crate::processes::TurnStats,
+    Vec<(AgentRole, Timing)>,
+);
+
+fn play_in_process(
+    s: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    roles: &[AgentRole],
+) -> Result<Played, BenchError> {
+    let view = terrain.view();
+    let referee = referee_for(s, view, label)?;
+    let mut inner = InProcess::new(s, view, label)?;
+    inner.set_deadline(opts.deadline);
+    let mut host = TimedTurns {
+        inner: &mut inner,
+        turn: Timing::default(),
+    };
+    let report = play_on(s, view, opts, referee, &mut host, &mut ())?;
+    let turn = host.turn;
+    let dec = roles
+        .iter()
+        .map(|&r| (r, inner.timing(r).cloned().unwrap_or_default()))
+        .collect();
+    Ok((report, turn, dec))
+}
+
+fn play_multi_process(
+    s: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    launch: &Launch,
+    roles: &[AgentRole],
+) -> Result<PlayedMulti, BenchError> {
+    let view = terrain.view();
+    let referee = referee_for(s, view, label)?;
+    let mut host = MultiProcess::start(s, terrain, launch)?;
+    let report = play_on(s, view, opts, referee, &mut host, &mut ());
+    let stats = host.stats().clone();
+    let dec = roles
+        .iter()
+        .map(|&r| (r, host.timing(r).cloned().unwrap_or_default()))
+        .collect();
+    host.shutdown(Duration::from_secs(2));
+    drop(host);
+    if report.is_err() && peg_ipc::stop_requested() {
+        return Err(ProcessError::Interrupted.into());
+    }
+    Ok((report?, stats, dec))
+}
+
+/// The slower agent's attach time on a `side` x `side` terrain, in ms.
+fn attach(scenario: &Scenario, side: u32, label: &str, launch: &Launch) -> Result<f64, BenchError> {
+    let mut s = Scenario {
+        seed: scenario.seed,
+        mode: scenario.mode,
+        ..Scenario::default()
+    };
+    s.terrain.width = side;
+    s.terrain.height = side;
+    s.max_ticks = 50;
+    let label = format!("{label} (attach, {side} x {side})");
+    let terrain = build_terrain(&s, &label)?;
+    let launch = Launch {
+        game: format!("{}-attach-{side}", launch.game),
+        ..launch.clone()
+    };
+    let mut host = MultiProcess::start(&s, &terrain, &launch)?;
+    let ms = host
+        .stats()
+        .attach
+        .iter()
+        .map(|(_, d)| d.as_secs_f64() * 1e3)
+        .fold(0.0, f64::max);
+    host.shutdown(Duration::from_secs(2));
+    Ok(ms)
+}
+
+/// A host whose turns (`decide_all`) are timed; everything else is the inner host's.
+struct TimedTurns<'h, H> {
+    inner: &'h mut H,
+    turn: Timing,
+}
+
+impl<H: Host> Players for TimedTurns<'_, H> {
+    fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
+        self.inner.decide(role, obs)
+    }
+
+    fn decide_all(
+        &mut self,
+        asks: &[(AgentRole, Observation)],
+    ) -> Vec<Result<Proposal, PlayerFault>> {
+        let t0 = Instant::now();
+        let out = self.inner.decide_all(asks);
+        if !asks.is_empty() {
+            self.turn.record(t0.elapsed());
+        }
+        out
+    }
+}
+
+impl<H: Host> Host for TimedTurns<'_, H> {
+    fn decision_us(&self, role: AgentRole) -> DecisionUs {
+        self.inner.decision_us(role)
+    }
+    fn slow_decisions(&self) -> u32 {
+        self.inner.slow_decisions()
+    }
+    fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
+        self.inner.committed(tick)
+    }
+    fn finish(&mut self, positions: &[(AgentRole, Cell)]) -> Result<(), GameError> {
+        self.inner.finish(positions)
+    }
+    fn learners(&self) -> Vec<(AgentRole, Learner)> {
+        self.inner.learners()
+    }
+}
+
+/// Every recorded time of `t` in microseconds, once per count (for
+/// [`peg_viz::chart::latency_histogram`]), at the histogram's resolution.
+pub fn samples_us(t: &Timing) -> Vec<f64> {
+    let h = t.histogram();
+    let mut v = Vec::with_capacity(h.len() as usize);
+    for x in h.iter_recorded() {
+        let us = h.median_equivalent(x.value_iterated_to()) as f64 / 1000.0;
+        v.extend(std::iter::repeat_n(us, x.count_at_value() as usize));
+    }
+    v
+}
