@@ -66,11 +66,22 @@ fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            // Every error that reaches here is about the user's input (files,
-            // flags, scenario): CONTRACT says exit 2. Failed games and checks
-            // return exit 1 through `Ok`.
+            // CONTRACT: exit 1 when the game failed (an agent lost for good,
+            // an agent process that kept dying), 2 on bad input (files,
+            // flags, scenario) — every other error that reaches here.
             eprintln!("error: {e:#}");
-            ExitCode::from(2)
+            let game_failed = e.chain().any(|c| {
+                use peg_supervisor::{GameError, PlayerFault, processes::ProcessError};
+                c.is::<PlayerFault>()
+                    || matches!(c.downcast_ref::<GameError>(), Some(GameError::Agent { .. }))
+                    || matches!(
+                        c.downcast_ref::<ProcessError>(),
+                        Some(ProcessError::Game(
+                            GameError::Agent { .. } | GameError::Referee(_)
+                        ))
+                    )
+            });
+            ExitCode::from(if game_failed { 1 } else { 2 })
         }
     }
 }

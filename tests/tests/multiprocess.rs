@@ -322,10 +322,9 @@ fn a_killed_game_is_cleaned_up_by_the_next_start() {
     peg_run.wait().unwrap();
     // Its children die with it (parent-death signal).
     wait_gone(&child_pids(&st));
-    assert!(
-        !peg_ipc::Domain::new(&game).unwrap().leftovers().is_empty(),
-        "a SIGKILLed supervisor cannot clean up itself"
-    );
+    // A SIGKILLed supervisor cannot clean up itself; its leftovers are
+    // not asserted here, because any `peg run` of a test running in
+    // parallel may already have removed them (that is the point).
     let next = game_id("after-kill");
     let o = peg(&["run", "--game", &next, "--json"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
@@ -390,7 +389,9 @@ fn a_late_agent_stays_put_and_is_counted() {
     .unwrap();
     let agent = bin("peg-agent").display().to_string();
     let game = game_id("late");
-    let slow = format!("{agent} --delay-ms 40");
+    // 500 ms against a 10 ms deadline: even a supervisor descheduled for a
+    // long while on a loaded machine never sees one of its answers in time.
+    let slow = format!("{agent} --delay-ms 500");
     let o = peg(
         &[
             "run",
@@ -407,7 +408,7 @@ fn a_late_agent_stays_put_and_is_counted() {
     );
     let v = json(&o, "late pursuer");
     let p = &v["agents"]["pursuer"];
-    // Each of its answers takes 40 ms against a 10 ms deadline.
+    // Each of its answers takes 500 ms against a 10 ms deadline.
     assert!(p["missed_deadlines"].as_u64().unwrap() > 0, "{p}");
     assert_eq!(p["path_length"], 0, "a late agent never moves: {p}");
     assert_clean(&game);

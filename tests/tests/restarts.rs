@@ -198,8 +198,8 @@ fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
         ],
         dir.path(),
     );
-    assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "a failed game exits 1: {err}");
     assert!(err.contains("evader") && err.contains("giving up"), "{err}");
     assert!(err.contains("allows 2 restarts"), "{err}");
     assert_clean(&id);
