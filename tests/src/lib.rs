@@ -43,3 +43,12 @@ pub fn stdout(o: &Output) -> String {
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
+
+/// Asserts that the game `game` left nothing in `/dev/shm` or
+/// `/tmp/iceoryx2` (its iceoryx2 domain is empty).
+pub fn assert_clean(game: &str) {
+    let left = peg_ipc::Domain::new(game)
+        .expect("a valid game id")
+        .leftovers();
+    assert!(left.is_empty(), "game {game} left {left:?}");
+}

@@ -6,7 +6,7 @@
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::bin;
+use peg_tests::{assert_clean, bin, peg, stderr};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
@@ -16,30 +16,12 @@ use std::time::{Duration, Instant};
 const MODES: &[&str] = &["single", "single-learn", "pe", "pe-learn"];
 const SEEDS: &[u64] = &[1, 2, 3];
 
-fn peg(args: &[&str], cwd: &Path) -> Output {
-    Command::new(bin("peg"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("peg runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// A game id unique to this test process and `name`.
 fn game_id(name: &str) -> String {
     format!("t{}-{name}", std::process::id())
 }
 
 /// Asserts that nothing of game `game` remains (`/dev/shm/peg<h>_*`, its domain folder).
-fn assert_clean(game: &str) {
-    let d = peg_ipc::Domain::new(game).unwrap();
-    let left = d.leftovers();
-    assert!(left.is_empty(), "game {game} left {left:?}");
-}
-
 fn json(o: &Output, what: &str) -> Value {
     assert!(o.status.success(), "{what}: {}", stderr(o));
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {

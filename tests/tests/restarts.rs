@@ -5,27 +5,13 @@
 //! counts it; an agent that keeps dying ends the game with a clear error.
 //! Every game leaves nothing in `/dev/shm`.
 
-use peg_tests::bin;
+use peg_tests::{assert_clean, bin, peg};
 use serde_json::Value;
-use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn peg(args: &[&str], cwd: &Path) -> Output {
-    Command::new(bin("peg"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("peg runs")
-}
-
 fn game_id(name: &str) -> String {
     format!("r{}-{name}", std::process::id())
-}
-
-fn assert_clean(game: &str) {
-    let left = peg_ipc::Domain::new(game).unwrap().leftovers();
-    assert!(left.is_empty(), "game {game} left {left:?}");
 }
 
 fn json(o: &Output, what: &str) -> Value {
