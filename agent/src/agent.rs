@@ -221,6 +221,10 @@ pub struct Agent {
     /// Learning modes: the learner and the step waiting for its next state.
     learner: Option<Learner>,
     pending: Option<(State, usize, f64)>,
+    /// Learning modes: the state of the cell this decision stands on. One
+    /// state serves the last step's update (as its `s'`), the learning map
+    /// and this step's `s`, so it is coded once per decision.
+    here: Option<State>,
     /// What the last decision changed (sent with the move, for restarts).
     delta: Delta,
 }
@@ -248,6 +252,7 @@ impl Agent {
             snapshot: None,
             learner,
             pending: None,
+            here: None,
             delta: Delta::default(),
         }
     }
@@ -308,7 +313,11 @@ impl Agent {
     /// step's update, whose next state no decision will see (`SPEC §7`).
     pub fn finish(&mut self, position: Cell, w: &Window<'_>) {
         self.memory.arrive(position);
-        self.learn_arrival(position, w);
+        self.here = self
+            .learner
+            .is_some()
+            .then(|| Self::learning_state(position, w));
+        self.learn_arrival();
     }
 
     /// The R-learning state of the 5 x 5 around `pos` (`SPEC §7`).
@@ -320,12 +329,14 @@ impl Agent {
         )
     }
 
-    /// Completes the pending update now that the move's next state is known.
-    fn learn_arrival(&mut self, pos: Cell, w: &Window<'_>) {
-        let (Some(learner), Some((s, a, r))) = (self.learner.as_mut(), self.pending.take()) else {
+    /// Completes the pending update now that the move's next state
+    /// (`self.here`) is known.
+    fn learn_arrival(&mut self) {
+        let (Some(learner), Some((s, a, r)), Some(next)) =
+            (self.learner.as_mut(), self.pending.take(), self.here)
+        else {
             return;
         };
-        let next = Self::learning_state(pos, w);
         // Rewards lie in [-3, 3] and values stay bounded, so the update
         // cannot be refused (a refusal would leave the table unchanged).
         let updated = learner.update(s, a, r, next);
@@ -406,14 +417,12 @@ impl Agent {
             ..Delta::default()
         };
         self.memory.arrive(pos);
-        self.learn_arrival(pos, w);
+        self.here = self.learner.is_some().then(|| Self::learning_state(pos, w));
+        self.learn_arrival();
         self.snapshot = None;
         let aim = self.aim(obs);
         let decision = self.decide_step(pos, aim, obs, w);
-        if self.learner.is_some()
-            && let Some(m) = decision.step
-        {
-            let s = Self::learning_state(pos, w);
+        if let (Some(s), Some(m)) = (self.here, decision.step) {
             let r = self.reward(pos, m, aim, decision.violations > 0, w);
             self.pending = Some((s, m.index(), r));
         }
@@ -750,8 +759,8 @@ impl Agent {
         let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, fire, percept, &heights, w);
         // SPEC §6.2-6.3: with learning, pass 2 adds the learner's ranks of
         // the 8 moves as a fourth map, and the weights change.
-        if let Some(l) = &self.learner {
-            let ranks = l.ranks(Self::learning_state(pos, w));
+        if let (Some(l), Some(here)) = (&self.learner, self.here) {
+            let ranks = l.ranks(here);
             let mut m = [0.0; CELLS];
             for mv in Move::ALL {
                 let (dx, dy) = mv.delta();
