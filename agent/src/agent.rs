@@ -449,13 +449,7 @@ impl Agent {
             kind: StepKind::Greedy,
         });
 
-        self.scratch.obstacles.clear();
-        for c in w.cells(PERCEPT_RADIUS) {
-            if let Some(t) = w.obstacle(c) {
-                self.scratch.obstacles.push((c, t));
-            }
-        }
-        self.scratch.radii.clear();
+        self.collect_obstacles(w);
 
         let decision = if self.scratch.obstacles.is_empty() {
             self.greedy(pos, aim, w, snap.as_mut())
@@ -469,6 +463,91 @@ impl Agent {
         }
         self.snapshot = snap;
         decision
+    }
+
+    /// The obstacles of the 9 x 9 into the scratch buffer, in the window's
+    /// cell order; no separation radii yet.
+    fn collect_obstacles(&mut self, w: &Window<'_>) {
+        self.scratch.obstacles.clear();
+        for c in w.cells(PERCEPT_RADIUS) {
+            if let Some(t) = w.obstacle(c) {
+                self.scratch.obstacles.push((c, t));
+            }
+        }
+        self.scratch.radii.clear();
+    }
+
+    /// What every pass reads besides its target: the metarule and the
+    /// systems it fires (`SPEC §4.1`, `§6.1`), the percept inputs (`§4.2`)
+    /// and the heights of the 9 x 9.
+    fn pass_inputs(&self, w: &Window<'_>) -> (usize, [bool; 3], Percept, [f32; CELLS]) {
+        let meta = Metazone::observe(w, self.cfg.decision.clutter_threshold);
+        let (rule, fire) = meta.metarule();
+        let percept = Percept::observe(w);
+        let mut heights = [0f32; CELLS];
+        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
+            heights[i] = w.height(c);
+        }
+        (rule, fire, percept, heights)
+    }
+
+    // The parts of a decision the other policies share (`crate::policy`):
+    // the same memory, delta and stream, the same target, the same
+    // candidate rule and the same violation count as this agent.
+
+    /// Starts a decision on `pos` without learning: the delta is reset and
+    /// the arrival recorded (`Memory::arrive`).
+    pub(crate) fn begin_plain(&mut self, pos: Cell) {
+        self.delta = Delta {
+            arrived: pos,
+            ..Delta::default()
+        };
+        self.memory.arrive(pos);
+        self.snapshot = None;
+    }
+
+    /// Ends a decision begun with [`Agent::begin_plain`]: the rest of the delta.
+    pub(crate) fn end_plain(&mut self) {
+        self.delta.unwet = self.memory.unwet;
+        self.delta.rng_pos = self.rng.word_pos();
+        self.delta.pending = self.pending;
+    }
+
+    /// The final target of `obs` (`SPEC §6.4` pass 1): the destination, or
+    /// for the pursuer the sensed evader, else a point 30 cells along the
+    /// last octant (`ARCHITECTURE.md`, decisions where SPEC is silent).
+    pub(crate) fn final_target(&self, obs: &Observation) -> Cell {
+        self.aim(obs).target
+    }
+
+    /// A cell the agent may step onto (`SPEC §6.2`): enterable in the
+    /// window, not marked no-go by the agent, not visited past
+    /// `decision.loop_limit`.
+    pub(crate) fn may_enter(&self, w: &Window<'_>, c: Cell) -> bool {
+        !self.forbidden(w, c)
+    }
+
+    /// `SPEC §6.6` for a move from `pos` onto `next` chosen by another
+    /// policy, counted as this agent counts its own: one pass of the
+    /// metarule's systems over the obstacles of the 9 x 9 towards `target`
+    /// gives their separation radii (`SPEC §6.1-6.2`), and each obstacle
+    /// whose radius contains `next` is a violation. No obstacle, no pass
+    /// (and no draw from the stream), as in the greedy step of `SPEC §6.5`.
+    pub(crate) fn violations_toward(
+        &mut self,
+        pos: Cell,
+        target: Cell,
+        opponent: Intel,
+        w: &Window<'_>,
+        next: Cell,
+    ) -> u32 {
+        self.collect_obstacles(w);
+        if self.scratch.obstacles.is_empty() {
+            return 0;
+        }
+        let (_, fire, percept, heights) = self.pass_inputs(w);
+        self.pass(pos, target, opponent, fire, percept, &heights, w);
+        self.violations(next)
     }
 
     /// The final target and the sensed opponent (`SPEC §6.4` pass 1).
@@ -714,14 +793,8 @@ impl Agent {
         w: &Window<'_>,
         mut snap: Option<&mut Snapshot>,
     ) -> Decision {
-        let meta = Metazone::observe(w, self.cfg.decision.clutter_threshold);
-        let (rule, fire) = meta.metarule();
-        let percept = Percept::observe(w);
+        let (rule, fire, percept, heights) = self.pass_inputs(w);
         let forbidden = self.forbidden_mask(pos, w);
-        let mut heights = [0f32; CELLS];
-        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
-            heights[i] = w.height(c);
-        }
         if let Some(s) = snap.as_deref_mut() {
             s.metarule = Some(rule);
         }

@@ -2,7 +2,8 @@
 //!
 //! Owns the cognitive agent's decision (`SPEC §3-6`): perception of its
 //! zones, the Mamdani fuzzy engine and the five systems (`fuzzy`), mental
-//! maps and the OODA step. A decision is a pure function of an observation,
+//! maps and the OODA step; and the other policies an agent can play
+//! (`policy`: `greedy`, `dstar`). A decision is a pure function of an observation,
 //! the agent's own memory and its random stream.
 //!
 //! It must not see the whole grid, referee a game, or know about processes
@@ -14,6 +15,7 @@ pub mod maps;
 pub mod network;
 pub mod observation;
 pub mod perception;
+pub mod policy;
 pub mod state;
 pub mod window;
 pub mod wire;
@@ -21,5 +23,6 @@ pub mod wire;
 pub use agent::{Agent, AgentConfig, Memory, Snapshot};
 pub use network::{Network, NetworkError};
 pub use observation::{Decision, Intel, Observation, StepKind};
+pub use policy::{Player, Policy};
 pub use state::{AgentState, Delta, StateError};
 pub use window::Window;

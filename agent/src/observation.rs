@@ -41,6 +41,8 @@ pub enum StepKind {
     Backtrack,
     /// Backtracking out of a wetted window (`SPEC §6.5`).
     Unwet,
+    /// A step along the path the `dstar` policy planned (`docs/policies.md`).
+    Planned,
 }
 
 /// An agent's answer for one tick.

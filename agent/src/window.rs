@@ -30,6 +30,23 @@ impl<'a> Window<'a> {
         self.centre
     }
 
+    /// The grid's width and height. Not a view of the terrain: the
+    /// scenario every agent reads names the grid.
+    pub fn grid_size(&self) -> (u32, u32) {
+        (self.view.width(), self.view.height())
+    }
+
+    /// The metazone the agent saw when it stood on `centre`: for a policy
+    /// that rebuilds what it remembers of cells it has already seen (the
+    /// `dstar` policy after a restart, `crate::policy`), never for cells
+    /// it has not.
+    pub(crate) fn recentred(&self, centre: Cell) -> Window<'a> {
+        Window {
+            view: self.view,
+            centre,
+        }
+    }
+
     /// Inside the metazone (whether on the grid or not).
     pub fn sees(&self, c: Cell) -> bool {
         self.centre.chebyshev(c) <= METAZONE_RADIUS

@@ -88,6 +88,7 @@ fn step_code(k: StepKind) -> u8 {
         StepKind::Fuzzy => step_kind::FUZZY,
         StepKind::Backtrack => step_kind::BACKTRACK,
         StepKind::Unwet => step_kind::UNWET,
+        StepKind::Planned => step_kind::PLANNED,
     }
 }
 
@@ -244,6 +245,7 @@ pub fn answer(m: &MoveMsg) -> Result<Answer, SchemaError> {
         step_kind::FUZZY => StepKind::Fuzzy,
         step_kind::BACKTRACK => StepKind::Backtrack,
         step_kind::UNWET => StepKind::Unwet,
+        step_kind::PLANNED => StepKind::Planned,
         v => {
             return Err(SchemaError::Field {
                 field: "step_kind",
@@ -333,5 +335,19 @@ mod tests {
         let mut bad = m;
         bad.protocol = 0;
         assert!(answer(&bad).is_err());
+        for k in [
+            StepKind::Greedy,
+            StepKind::Fuzzy,
+            StepKind::Backtrack,
+            StepKind::Unwet,
+            StepKind::Planned,
+        ] {
+            let mut m = m;
+            m.step_kind = step_code(k);
+            assert_eq!(answer(&m).unwrap().kind, k);
+        }
+        let mut unknown = m;
+        unknown.step_kind = 200;
+        assert!(answer(&unknown).is_err());
     }
 }

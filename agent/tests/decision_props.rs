@@ -1,6 +1,8 @@
 //! Property test of the decision (issue 4): on any observation a valid
-//! world can produce, `Agent::decide` never panics, never moves onto a
-//! cell that is not enterable, and allocates a bounded number of times.
+//! world can produce, `Agent::decide` (and the other policies' `decide`,
+//! `Player`) never panics, never moves onto a cell that is not enterable,
+//! and allocates a bounded number of times; and a player restored from
+//! the state before each decision (a restart) decides the same.
 //!
 //! Worlds are small (20..40 cells a side) with random heights, regions and
 //! obstacles; the agent starts on a random enterable cell with a random
@@ -12,7 +14,7 @@
 //! More cases: `PROPTEST_CASES=2000 cargo test --release -p peg-agent --test decision_props`.
 
 use peg_agent::perception::octant_of;
-use peg_agent::{Agent, AgentConfig, Intel, Network, Observation, StepKind, Window};
+use peg_agent::{AgentConfig, Intel, Network, Observation, Player, Policy, StepKind, Window};
 use peg_world::scenario::{AgentRole, AgentSpec, Agents, DecisionSettings, FisSettings, InputMode};
 use peg_world::{Cell, Level, Mode, Scenario, Terrain};
 use proptest::prelude::*;
@@ -29,7 +31,8 @@ use std::time::{Duration, Instant};
 const STEPS: usize = 80;
 /// At most this many allocations in one decision. The first fuzzy
 /// decisions grow four scratch vectors to at most 81 entries (≤ 6
-/// doublings each); wetting inserts up to 81 cells into `own_no_go`.
+/// doublings each); wetting inserts up to 81 cells into `own_no_go`;
+/// dstar's first decision allocates its planner's arrays (8).
 const MAX_ALLOCS_ONE: u64 = 40;
 
 struct Counting;
@@ -93,6 +96,7 @@ struct Case {
     /// Play in the learning mode of the role (`single-learn`, `pe-learn`).
     learn: bool,
     seed: u64,
+    policy: Policy,
 }
 
 fn level() -> impl Strategy<Value = Level> {
@@ -155,6 +159,7 @@ fn case() -> impl Strategy<Value = Case> {
             any::<bool>(),
             any::<u64>(),
         ),
+        prop::sample::select(Policy::ALL.to_vec()),
     )
         .prop_map(
             |(
@@ -164,6 +169,7 @@ fn case() -> impl Strategy<Value = Case> {
                 (opp_kind, octant),
                 (armour, camouflage),
                 (inputs, wetting, loop_limit, learn, seed),
+                policy,
             )| {
                 let cell = |i: usize| Cell::new((i % w as usize) as i32, (i / w as usize) as i32);
                 let mut open: Vec<usize> = (0..regions.len())
@@ -197,15 +203,16 @@ fn case() -> impl Strategy<Value = Case> {
                     loop_limit,
                     learn,
                     seed,
+                    policy,
                 }
             },
         )
 }
 
 /// Coverage of the walks: decisions by step kind (greedy, fuzzy,
-/// backtrack, unwet), decisions without a move, most allocations seen.
-static KINDS: [AtomicU64; 4] = [const { AtomicU64::new(0) }; 4];
-const KIND_NAMES: [&str; 4] = ["greedy", "fuzzy", "backtrack", "unwet"];
+/// backtrack, unwet, planned), decisions without a move, most allocations seen.
+static KINDS: [AtomicU64; 5] = [const { AtomicU64::new(0) }; 5];
+const KIND_NAMES: [&str; 5] = ["greedy", "fuzzy", "backtrack", "unwet", "planned"];
 static NO_MOVE: AtomicU64 = AtomicU64::new(0);
 static MOST_ALLOCS: AtomicU64 = AtomicU64::new(0);
 
@@ -224,12 +231,13 @@ fn network() -> Network {
 
 /// The agent of `c`, configured through a scenario (so that new
 /// `AgentConfig` fields take the scenario's defaults).
-fn agent(c: &Case) -> Agent {
+fn agent(c: &Case) -> Player {
     let spec = AgentSpec {
         armour: c.armour,
         camouflage: c.camouflage,
         start: Some(c.start),
         destination: Some(c.destination),
+        policy: c.policy,
     };
     let mut s = Scenario {
         mode: match (c.role, c.learn) {
@@ -256,12 +264,15 @@ fn agent(c: &Case) -> Agent {
         ..s.decision
     };
     let cfg = AgentConfig::from_scenario(&s, c.role).expect("the role plays");
-    Agent::new(cfg, network())
+    let policy = Player::scenario_policy(&s, c.role).expect("the role plays");
+    Player::new(policy, cfg, network())
 }
 
 /// Plays `c`; `Err` names the first broken property.
 fn walk(c: &Case) -> Result<(), String> {
     let view = c.terrain.view();
+    // Restored from `agent`'s state before every decision.
+    let mut restarted = agent(c);
     let mut agent = agent(c);
     let mut pos = c.start;
     let destination = (c.role != AgentRole::Pursuer).then_some(c.destination);
@@ -286,16 +297,24 @@ fn walk(c: &Case) -> Result<(), String> {
             opponent,
         };
         let w = Window::new(view, pos);
+        restarted.restore(agent.state());
         COUNT.with(|n| n.set(0));
         ON.with(|on| on.set(true));
         let d = agent.decide(&obs, &w);
         ON.with(|on| on.set(false));
         let allocs = COUNT.with(TCell::get);
+        if restarted.decide(&obs, &w) != d || restarted.delta() != agent.delta() {
+            return Err(format!(
+                "decision {tick} at {pos} ({:?}): a player restored from the state before it decides otherwise",
+                d.kind
+            ));
+        }
         let k = match d.kind {
             StepKind::Greedy => 0,
             StepKind::Fuzzy => 1,
             StepKind::Backtrack => 2,
             StepKind::Unwet => 3,
+            StepKind::Planned => 4,
         };
         KINDS[k].fetch_add(1, Relaxed);
         MOST_ALLOCS.fetch_max(allocs, Relaxed);
@@ -346,7 +365,7 @@ fn decisions_are_legal_and_never_panic() {
         walk(&c).map_err(|e| {
             TestCaseError::fail(format!(
                 "{e}\nrole {:?} start {} destination {} opp {:?} armour {:?} camouflage {:?} \
-                 inputs {:?} wetting {} loop_limit {} learn {} seed {}",
+                 inputs {:?} wetting {} loop_limit {} learn {} seed {} policy {}",
                 c.role,
                 c.start,
                 c.destination,
@@ -357,7 +376,8 @@ fn decisions_are_legal_and_never_panic() {
                 c.wetting,
                 c.loop_limit,
                 c.learn,
-                c.seed
+                c.seed,
+                c.policy
             ))
         })
     });
@@ -388,7 +408,10 @@ fn a_walled_in_agent_answers_without_a_move() {
     regions[10 * 20 + 10] = 0;
     obstacles[10 * 20 + 12] = 1;
     let t = Terrain::from_layers(w, h, vec![0.5; n], regions, obstacles).unwrap();
-    for role in [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer] {
+    for (role, policy) in [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer]
+        .into_iter()
+        .flat_map(|r| Policy::ALL.map(|p| (r, p)))
+    {
         let c = Case {
             terrain: t.clone(),
             role,
@@ -402,6 +425,7 @@ fn a_walled_in_agent_answers_without_a_move() {
             loop_limit: 12,
             learn: false,
             seed: 1,
+            policy,
         };
         let mut a = agent(&c);
         let obs = Observation {
@@ -411,6 +435,6 @@ fn a_walled_in_agent_answers_without_a_move() {
             opponent: Intel::Sensed(Cell::new(12, 10)),
         };
         let d = a.decide(&obs, &Window::new(t.view(), c.start));
-        assert_eq!(d.step, None, "{role:?}");
+        assert_eq!(d.step, None, "{role:?} {policy}");
     }
 }

@@ -15,9 +15,14 @@
 //!    (the machine's noise removed); and that by step kind and by obstacles
 //!    in the 9 x 9. Then the cost of the decision's parts (maps, zone
 //!    observation, each fuzzy system).
-//! 3. Criterion then measures the mean decision time per role on the same
+//! 3. The same observations replayed into each policy (`fuzzy`, `greedy`,
+//!    `dstar`, docs/policies.md): a table of their decision times per role.
+//!    The other policies see the fuzzy agent's cells, one Moore step apart,
+//!    as if they had made its moves.
+//! 4. Criterion then measures the mean decision time per role on the same
 //!    replays (one criterion iteration = one decision; the fresh agent
-//!    built at the start of each replay is not timed).
+//!    built at the start of each replay is not timed), and per policy and
+//!    role in the group `policy`.
 //!
 //! `PEG_BENCH_REPS` (default 5) sets how many timed replays of each game go
 //! into the table; `PEG_BENCH_TABLE_ONLY=1` skips criterion.
@@ -27,7 +32,9 @@ use hdrhistogram::Histogram;
 use peg_agent::maps;
 use peg_agent::perception::{Metazone, Percept};
 use peg_agent::window::PERCEPT_RADIUS;
-use peg_agent::{Agent, AgentConfig, Decision, Network, Observation, StepKind, Window};
+use peg_agent::{
+    Agent, AgentConfig, Decision, Network, Observation, Player, Policy, StepKind, Window,
+};
 use peg_supervisor::{PlayerFault, Players, Proposal, Referee};
 use peg_world::scenario::{AgentRole, FisSettings};
 use peg_world::{Mode, Scenario, Terrain, TerrainView, build_terrain};
@@ -154,11 +161,12 @@ fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds")
 }
 
-const KINDS: [StepKind; 4] = [
+const KINDS: [StepKind; 5] = [
     StepKind::Greedy,
     StepKind::Fuzzy,
     StepKind::Backtrack,
     StepKind::Unwet,
+    StepKind::Planned,
 ];
 
 fn kind_name(k: StepKind) -> &'static str {
@@ -167,6 +175,7 @@ fn kind_name(k: StepKind) -> &'static str {
         StepKind::Fuzzy => "fuzzy",
         StepKind::Backtrack => "backtrack",
         StepKind::Unwet => "unwet",
+        StepKind::Planned => "planned",
     }
 }
 
@@ -284,6 +293,54 @@ fn table(games: &[Game], reps: usize) {
     println!();
 }
 
+/// Replays `run`'s observations into a fresh player of `policy`, passing
+/// each decision's time to `time`.
+fn replay_policy(run: &Run, view: TerrainView<'_>, policy: Policy, mut time: impl FnMut(Duration)) {
+    let net = Network::load(&run.fis).expect("shipped systems load");
+    let mut p = Player::new(policy, run.cfg.clone(), net);
+    for obs in &run.obs {
+        let w = Window::new(view, obs.position);
+        let t = Instant::now();
+        black_box(p.decide(black_box(obs), &w));
+        time(t.elapsed());
+    }
+}
+
+/// Decision times of every policy on the recorded observations: the
+/// fastest of `reps` replays of each decision, per role.
+fn policies(games: &[Game], reps: usize) {
+    println!("policies on the same observations (fastest of {reps} replays of each decision):");
+    println!(
+        "{:<18} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
+        "policy role", "decisions", "p50 µs", "p90 µs", "p99 µs", "max µs", "p99/p50"
+    );
+    for policy in Policy::ALL {
+        for role in ROLES {
+            let mut h = histogram();
+            for g in games {
+                let view = g.terrain.view();
+                for run in g.runs.iter().filter(|r| r.cfg.role == role) {
+                    replay_policy(run, view, policy, |_| {});
+                    let mut best = vec![u64::MAX; run.obs.len()];
+                    for _ in 0..reps {
+                        let mut i = 0;
+                        replay_policy(run, view, policy, |took| {
+                            let ns = u64::try_from(took.as_nanos()).unwrap_or(u64::MAX).max(1);
+                            best[i] = best[i].min(ns);
+                            i += 1;
+                        });
+                    }
+                    for ns in best {
+                        h.saturating_record(ns);
+                    }
+                }
+            }
+            print_row(&format!("{} {}", policy.name(), role.name()), &h);
+        }
+    }
+    println!();
+}
+
 /// Mean time of `f` over `n` calls, in ns (the fastest of 5 rounds).
 fn per_call(n: u32, mut f: impl FnMut(u32)) -> f64 {
     (0..5)
@@ -366,8 +423,9 @@ fn parts(games: &[Game]) {
     println!();
 }
 
-/// The runs of one role, decision after decision, for criterion.
-fn bench_role(c: &mut Criterion, games: &[Game], role: AgentRole) {
+/// The runs of one role, decision after decision, for criterion: the
+/// fuzzy agent in group `decision`, the other policies in group `policy`.
+fn bench_role(c: &mut Criterion, games: &[Game], role: AgentRole, policy: Policy) {
     let runs: Vec<(&Run, TerrainView<'_>)> = games
         .iter()
         .flat_map(|g| g.runs.iter().map(move |r| (r, g.terrain.view())))
@@ -376,11 +434,15 @@ fn bench_role(c: &mut Criterion, games: &[Game], role: AgentRole) {
     if runs.is_empty() {
         return;
     }
-    let mut g = c.benchmark_group("decision");
+    let (group, name) = match policy {
+        Policy::Fuzzy => ("decision", role.name().to_string()),
+        p => ("policy", format!("{}-{}", p.name(), role.name())),
+    };
+    let mut g = c.benchmark_group(group);
     g.sample_size(30)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(4));
-    g.bench_function(role.name(), |b| {
+    g.bench_function(name, |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
             let mut left = iters;
@@ -389,7 +451,7 @@ fn bench_role(c: &mut Criterion, games: &[Game], role: AgentRole) {
                 let (run, view) = runs[k % runs.len()];
                 k += 1;
                 let net = Network::load(&run.fis).expect("shipped systems load");
-                let mut agent = Agent::new(run.cfg.clone(), net);
+                let mut agent = Player::new(policy, run.cfg.clone(), net);
                 for obs in run.obs.iter().take(left as usize) {
                     let w = Window::new(view, obs.position);
                     let t = Instant::now();
@@ -419,13 +481,16 @@ fn main() {
     let games = games(quick);
     eprintln!("recorded {} games in {:?}", games.len(), started.elapsed());
     table(&games, reps);
+    policies(&games, reps);
     parts(&games);
     if std::env::var_os("PEG_BENCH_TABLE_ONLY").is_some() {
         return;
     }
     let mut c = Criterion::default().configure_from_args();
-    for role in ROLES {
-        bench_role(&mut c, &games, role);
+    for policy in Policy::ALL {
+        for role in ROLES {
+            bench_role(&mut c, &games, role, policy);
+        }
     }
     c.final_summary();
 }

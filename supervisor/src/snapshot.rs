@@ -10,7 +10,7 @@
 //! happens here, so that `peg-viz` does not depend on the agent.
 
 use crate::game::{InProcess, Observer};
-use crate::referee::{Action, Rejection, Tick};
+use crate::referee::{Action, Tick};
 use peg_agent::agent::PassSnapshot;
 use peg_agent::perception::octant_bearing;
 use peg_agent::{Intel, Snapshot, StepKind};
@@ -315,11 +315,11 @@ pub fn picture(
         Action::NoMove { .. } => "no legal move and nothing to backtrack to: stayed".into(),
         Action::Rejected { target, reason, .. } => format!(
             "proposed {target}, rejected by the referee ({})",
-            match reason {
-                Rejection::NotAdjacent => "not adjacent",
-                Rejection::NotEnterable => "not enterable",
-            }
+            reason.describe()
         ),
+        Action::Refused { reason } => {
+            format!("answer refused by the referee ({})", reason.describe())
+        }
         Action::Pause | Action::Missed => "no decision".into(),
     };
     let mut lines = vec![
@@ -387,6 +387,7 @@ fn kind_name(k: StepKind) -> &'static str {
         StepKind::Fuzzy => "fuzzy",
         StepKind::Backtrack => "backtrack",
         StepKind::Unwet => "unwet",
+        StepKind::Planned => "planned",
     }
 }
 
@@ -395,7 +396,7 @@ fn action_kind(a: Action) -> Option<StepKind> {
         Action::Moved { kind, .. } | Action::NoMove { kind } | Action::Rejected { kind, .. } => {
             Some(kind)
         }
-        Action::Pause | Action::Missed => None,
+        Action::Pause | Action::Missed | Action::Refused { .. } => None,
     }
 }
 

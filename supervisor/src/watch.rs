@@ -102,6 +102,7 @@ impl<'t> WatchState<'t> {
             let kind = match a.action {
                 Action::Pause => KindRecord::Pause,
                 Action::Missed => KindRecord::Missed,
+                Action::Refused { .. } => KindRecord::Refused,
                 Action::NoMove { kind } | Action::Rejected { kind, .. } => kind.into(),
                 Action::Moved {
                     kind, violations, ..

@@ -57,6 +57,57 @@ impl std::str::FromStr for Mode {
     }
 }
 
+/// How an agent decides (`docs/policies.md`): the thesis's cognitive
+/// fuzzy agent (`SPEC §4-6`) or one of two baselines that share its
+/// perception (`SPEC §3`), observation and move protocol, so any of them can
+/// replace any running agent. The scenario names it per agent
+/// (`[agents.evader] policy = "greedy"`); `peg-agent --policy` overrides it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Policy {
+    /// The thesis agent (`SPEC §6`).
+    #[default]
+    Fuzzy,
+    /// One step straight at the target, or away from a sensed pursuer.
+    Greedy,
+    /// D* Lite path planning over the cells seen so far (freespace assumption).
+    Dstar,
+}
+
+impl Policy {
+    pub const ALL: [Policy; 3] = [Policy::Fuzzy, Policy::Greedy, Policy::Dstar];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Policy::Fuzzy => "fuzzy",
+            Policy::Greedy => "greedy",
+            Policy::Dstar => "dstar",
+        }
+    }
+
+    /// The default policy (`fuzzy`), for `skip_serializing_if`: scenarios
+    /// that do not name a policy print as before.
+    pub fn is_default(&self) -> bool {
+        *self == Policy::default()
+    }
+}
+
+impl std::fmt::Display for Policy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Policy {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Policy, String> {
+        Policy::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| format!("unknown policy `{s}`, expected fuzzy, greedy or dstar"))
+    }
+}
+
 /// A complete scenario: everything a game needs besides the seed's draws.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -224,6 +275,9 @@ pub struct AgentSpec {
     /// Rover and evader: the destination. The pursuer has none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub destination: Option<Cell>,
+    /// How the agent decides; `fuzzy` (the thesis agent) when absent.
+    #[serde(skip_serializing_if = "Policy::is_default")]
+    pub policy: Policy,
 }
 
 /// The agents a scenario names. Single-agent modes use `rover`, or the
@@ -379,6 +433,7 @@ impl Default for AgentSpec {
             camouflage: Level::High,
             start: None,
             destination: None,
+            policy: Policy::Fuzzy,
         }
     }
 }
@@ -430,6 +485,7 @@ pub struct GameAgent {
     pub camouflage: Level,
     pub start: Cell,
     pub destination: Option<Cell>,
+    pub policy: Policy,
 }
 
 /// Why a scenario cannot be used. Each message names the file and the field.
@@ -645,6 +701,7 @@ impl Scenario {
                     camouflage: spec.camouflage,
                     start,
                     destination,
+                    policy: spec.policy,
                 })
             })
             .collect()
@@ -922,6 +979,39 @@ mod tests {
         assert_eq!(a.len(), 1);
         assert_eq!(a[0].role, AgentRole::Rover);
         assert_eq!(Some(a[0].start), s.agents.evader.unwrap().start);
+    }
+
+    #[test]
+    fn policies_are_read_checked_and_printed_only_when_set() {
+        let s = parse("[agents.pursuer]\npolicy = \"dstar\"\n").unwrap();
+        assert_eq!(s.agents.pursuer.unwrap().policy, Policy::Dstar);
+        assert_eq!(s.agents.evader.unwrap().policy, Policy::Fuzzy);
+        let a = s.game_agents().unwrap();
+        assert_eq!(
+            a.iter().map(|a| a.policy).collect::<Vec<_>>(),
+            [Policy::Fuzzy, Policy::Dstar]
+        );
+        let printed = s.to_toml();
+        assert_eq!(printed.matches("policy").count(), 1, "{printed}");
+        assert_eq!(parse(&printed).unwrap(), s);
+        assert!(!Scenario::default().to_toml().contains("policy"));
+        let e = parse("seed = 2\n[agents.evader]\npolicy = \"astar\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("test.toml") && e.contains("line 3"), "{e}");
+        assert!(
+            e.contains("astar")
+                && e.contains("fuzzy")
+                && e.contains("greedy")
+                && e.contains("dstar"),
+            "{e}"
+        );
+        assert_eq!("greedy".parse::<Policy>(), Ok(Policy::Greedy));
+        let e = "A*".parse::<Policy>().unwrap_err();
+        assert!(e.contains("fuzzy, greedy or dstar"), "{e}");
+        for p in Policy::ALL {
+            assert_eq!(p.name().parse::<Policy>(), Ok(p));
+        }
     }
 
     #[test]

@@ -1,0 +1,638 @@
+//! The `dstar` policy (`docs/policies.md`): D* Lite (Koenig and Likhachev,
+//! "D* Lite", AAAI 2002; the optimised version, searching backwards from
+//! the goal so that the agent's moves keep the search tree) over the
+//! agent's *known map*: every cell of the metazones it has seen
+//! (`SPEC §3`), with its true region and obstacle, and every other cell
+//! assumed go (the freespace assumption). Off-grid cells, no-go cells and
+//! obstacles are impassable (`SPEC §1`, `§2`).
+//!
+//! Costs are integers, so that equal paths have equal costs whatever order
+//! they were found in: entering a go cell costs 10, slow-go 20 (the ticks
+//! of `SPEC §6.6`, times 10), plus [`PENALTY`] per known obstacle within
+//! Chebyshev [`SEPARATION`] of the cell (the planner's stand-in for the
+//! separation radii of `SPEC §6.2`, which it cannot know before it is
+//! there), plus 1 for a diagonal move (among paths of equal ticks, the one
+//! with fewer diagonals is shorter, `SPEC §6.6` Euclidean length).
+//!
+//! Restarts (`docs/processes.md`, "Restarts"): the known map is the union
+//! of the metazones around the cells the agent decided on, which are the
+//! keys of `Memory::visits`, so a restored agent rebuilds it from its
+//! `AgentState`. The move is then a pure function of the known map, the
+//! agent's cell and the goal: the search runs until the agent's cell is
+//! settled and every open key lies above it, so that every neighbour on a
+//! least-cost path holds its exact cost-to-goal, and the move is the
+//! neighbour of least step cost plus cost-to-goal, ties to the first in the
+//! move order of `SPEC §1`. An incremental search and one from scratch
+//! give the same move; the tests check it decision by decision, and
+//! against a Dijkstra search of the same known map.
+
+use super::greedy::{self, Heading};
+use crate::agent::{Agent, AgentConfig};
+use crate::network::Network;
+use crate::observation::{Decision, Observation, StepKind};
+use crate::window::{METAZONE_RADIUS, Window};
+use peg_world::{Cell, Move, Region};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+/// Entering a go cell (one tick, `SPEC §6.6`), in cost units.
+pub const GO_COST: u32 = 10;
+/// Entering a slow-go cell (two ticks).
+pub const SLOW_GO_COST: u32 = 20;
+/// A diagonal move's extra cost: same ticks, longer path.
+pub const DIAGONAL_COST: u32 = 1;
+/// Cells within this Chebyshev distance of a known obstacle cost more to
+/// enter: the smallest separation radius of `SPEC §6.2`, and the most
+/// common (of the radii a fuzzy rover and evader gave the obstacles they
+/// met on the default terrain, 62 % were 1, 34 % 2, 5 % 3).
+pub const SEPARATION: i32 = 1;
+/// The extra cost of entering a cell per known obstacle within
+/// [`SEPARATION`]: one go tick, so the plan takes a detour of up to one
+/// step to keep a violation (`SPEC §6.6`) off its path.
+pub const PENALTY: u32 = 10;
+
+const INF: u32 = u32::MAX;
+/// Room reserved in the open list; past [`OPEN_COMPACT`] entries, the
+/// stale ones are dropped after a search.
+const OPEN_CAPACITY: usize = 1 << 14;
+const OPEN_COMPACT: usize = 1 << 16;
+/// A reset bound for the key modifier `km`: far below overflow.
+const KM_LIMIT: u32 = 1 << 30;
+
+/// What the known map holds of a cell.
+const UNKNOWN: u8 = 0;
+const GO: u8 = 1;
+const SLOW_GO: u8 = 2;
+const BLOCKED: u8 = 3;
+
+/// The consistent heuristic of the backward search between two cells:
+/// 9 x Chebyshev + Manhattan, which is 10 per straight and 11 per diagonal
+/// step of an open path, the least costs of those steps. A metric, so the
+/// key modifier of D* Lite keeps keys lower bounds when the agent moves.
+fn heuristic(a: Cell, b: Cell) -> u32 {
+    let (dx, dy) = ((a.x - b.x).unsigned_abs(), (a.y - b.y).unsigned_abs());
+    9u32.saturating_mul(dx.max(dy))
+        .saturating_add(dx.saturating_add(dy))
+}
+
+type Key = (u32, u32);
+
+/// D* Lite over the known map, on dense per-cell arrays allocated at the
+/// first decision (zeroed memory: pages are touched only where the agent
+/// looks and searches). A search's cells are valid while their stamp is
+/// the search's generation, so a new goal starts a new search in O(1).
+/// The open list is a binary heap with lazy deletion: an entry is live
+/// while its version is the cell's (odd versions are open).
+pub(crate) struct Planner {
+    width: i32,
+    height: i32,
+    known: Vec<u8>,
+    /// Known obstacles within [`SEPARATION`] (saturating).
+    near: Vec<u8>,
+    g: Vec<u32>,
+    rhs: Vec<u32>,
+    stamp: Vec<u32>,
+    version: Vec<u32>,
+    generation: u32,
+    /// `(k1, k2, cell, version)`, least first; ties go to the lower cell index.
+    open: BinaryHeap<Reverse<(u32, u32, u32, u32)>>,
+    km: u32,
+    goal: Option<Cell>,
+    /// The agent's cell at the last search (D* Lite's `s_last`).
+    last: Cell,
+    /// Cells whose cost to enter changed since the last search.
+    changed: Vec<usize>,
+}
+
+impl Default for Planner {
+    /// No grid yet: [`Planner::ensure`] allocates at the first decision.
+    fn default() -> Planner {
+        Planner {
+            width: 0,
+            height: 0,
+            known: Vec::new(),
+            near: Vec::new(),
+            g: Vec::new(),
+            rhs: Vec::new(),
+            stamp: Vec::new(),
+            version: Vec::new(),
+            generation: 0,
+            open: BinaryHeap::new(),
+            km: 0,
+            goal: None,
+            last: Cell::new(0, 0),
+            changed: Vec::new(),
+        }
+    }
+}
+
+impl std::fmt::Debug for Planner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Planner")
+            .field("grid", &(self.width, self.height))
+            .field(
+                "known",
+                &self.known.iter().filter(|k| **k != UNKNOWN).count(),
+            )
+            .field("goal", &self.goal)
+            .field("open", &self.open.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Planner {
+    /// Allocates the arrays for the window's grid (once).
+    pub(crate) fn ensure(&mut self, w: &Window<'_>) {
+        let (gw, gh) = w.grid_size();
+        let (gw, gh) = (
+            gw.min(i32::MAX as u32) as i32,
+            gh.min(i32::MAX as u32) as i32,
+        );
+        if (gw, gh) == (self.width, self.height) {
+            return;
+        }
+        let n = gw as usize * gh as usize;
+        *self = Planner {
+            width: gw,
+            height: gh,
+            known: vec![UNKNOWN; n],
+            near: vec![0; n],
+            g: vec![0; n],
+            rhs: vec![0; n],
+            stamp: vec![0; n],
+            version: vec![0; n],
+            generation: 0,
+            open: BinaryHeap::with_capacity(OPEN_CAPACITY),
+            km: 0,
+            goal: None,
+            last: Cell::new(0, 0),
+            changed: Vec::with_capacity(1024),
+        };
+    }
+
+    /// Forgets the known map (before a rebuild).
+    pub(crate) fn forget(&mut self) {
+        self.known.fill(UNKNOWN);
+        self.near.fill(0);
+        self.goal = None;
+        self.changed.clear();
+    }
+
+    fn index(&self, c: Cell) -> Option<usize> {
+        (c.x >= 0 && c.y >= 0 && c.x < self.width && c.y < self.height)
+            .then(|| c.y as usize * self.width as usize + c.x as usize)
+    }
+
+    fn cell(&self, i: usize) -> Cell {
+        let w = self.width as usize;
+        Cell::new((i % w) as i32, (i / w) as i32)
+    }
+
+    /// The nearest cell of the grid (an aim point may lie beyond the edge).
+    pub(crate) fn clamp(&self, c: Cell) -> Cell {
+        Cell::new(
+            c.x.clamp(0, (self.width - 1).max(0)),
+            c.y.clamp(0, (self.height - 1).max(0)),
+        )
+    }
+
+    /// Adds the cells of the metazone `w` to the known map, noting every
+    /// cell whose cost to enter changed.
+    pub(crate) fn observe(&mut self, w: &Window<'_>) {
+        for c in w.cells(METAZONE_RADIUS) {
+            let Some(i) = self.index(c) else { continue };
+            if self.known[i] != UNKNOWN {
+                continue;
+            }
+            let obstacle = w.obstacle(c).is_some();
+            let code = if obstacle || !w.is_enterable(c) {
+                BLOCKED
+            } else if w.region(c) == Region::SlowGo {
+                SLOW_GO
+            } else {
+                GO
+            };
+            self.known[i] = code;
+            if code != GO {
+                self.changed.push(i);
+            }
+            if obstacle {
+                for dy in -SEPARATION..=SEPARATION {
+                    for dx in -SEPARATION..=SEPARATION {
+                        if let Some(j) = self.index(Cell::new(c.x + dx, c.y + dy)) {
+                            self.near[j] = self.near[j].saturating_add(1);
+                            self.changed.push(j);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The cost of entering cell `i`; [`INF`] when impassable.
+    fn enter_cost(&self, i: usize) -> u32 {
+        let base = match self.known[i] {
+            BLOCKED => return INF,
+            SLOW_GO => SLOW_GO_COST,
+            _ => GO_COST,
+        };
+        base + PENALTY * u32::from(self.near[i])
+    }
+
+    /// The cost of the move by `m` onto cell `to`.
+    fn step_cost(&self, m: Move, to: usize) -> u32 {
+        let c = self.enter_cost(to);
+        let (dx, dy) = m.delta();
+        if c == INF || dx == 0 || dy == 0 {
+            c
+        } else {
+            c + DIAGONAL_COST
+        }
+    }
+
+    fn g(&self, i: usize) -> u32 {
+        if self.stamp[i] == self.generation {
+            self.g[i]
+        } else {
+            INF
+        }
+    }
+
+    fn rhs(&self, i: usize) -> u32 {
+        if self.stamp[i] == self.generation {
+            self.rhs[i]
+        } else {
+            INF
+        }
+    }
+
+    /// Makes cell `i` part of this search (cost-to-goal unknown, not open).
+    fn touch(&mut self, i: usize) {
+        if self.stamp[i] != self.generation {
+            self.stamp[i] = self.generation;
+            self.g[i] = INF;
+            self.rhs[i] = INF;
+            self.version[i] = 0;
+        }
+    }
+
+    fn key(&self, i: usize, start: Cell) -> Key {
+        let m = self.g(i).min(self.rhs(i));
+        if m == INF {
+            return (INF, INF);
+        }
+        let k1 = m
+            .saturating_add(heuristic(start, self.cell(i)))
+            .saturating_add(self.km);
+        (k1, m)
+    }
+
+    /// Puts (or moves) cell `i` in the open list with key `k`.
+    fn push(&mut self, i: usize, k: Key) {
+        let v = &mut self.version[i];
+        *v = if *v % 2 == 1 {
+            v.wrapping_add(2)
+        } else {
+            v.wrapping_add(1)
+        };
+        let v = *v;
+        self.open.push(Reverse((k.0, k.1, i as u32, v)));
+    }
+
+    fn remove(&mut self, i: usize) {
+        if self.version[i] % 2 == 1 {
+            self.version[i] = self.version[i].wrapping_add(1);
+        }
+    }
+
+    /// The least live entry of the open list, stale ones dropped.
+    fn top(&mut self) -> Option<(Key, usize)> {
+        while let Some(&Reverse((k1, k2, i, v))) = self.open.peek() {
+            let i = i as usize;
+            if self.stamp[i] == self.generation && self.version[i] == v {
+                return Some(((k1, k2), i));
+            }
+            self.open.pop();
+        }
+        None
+    }
+
+    /// The one-step lookahead `rhs` of cell `i` (not the goal's, which is 0).
+    fn lookahead(&mut self, i: usize) {
+        let c = self.cell(i);
+        if Some(c) == self.goal {
+            return;
+        }
+        let mut best = INF;
+        if self.known[i] != BLOCKED {
+            for m in Move::ALL {
+                let Some(j) = self.index(c.step(m)) else {
+                    continue;
+                };
+                best = best.min(self.step_cost(m, j).saturating_add(self.g(j)));
+            }
+        }
+        self.rhs[i] = best;
+    }
+
+    /// Cell `i` in the open list with its key if it is locally
+    /// inconsistent, out of it otherwise.
+    fn queue(&mut self, i: usize, start: Cell) {
+        self.remove(i);
+        if self.g[i] != self.rhs[i] {
+            let k = self.key(i, start);
+            self.push(i, k);
+        }
+    }
+
+    /// D* Lite's UpdateVertex.
+    fn update_vertex(&mut self, i: usize, start: Cell) {
+        self.touch(i);
+        self.lookahead(i);
+        self.queue(i, start);
+    }
+
+    fn update_around(&mut self, i: usize, start: Cell) {
+        let c = self.cell(i);
+        for m in Move::ALL {
+            if let Some(j) = self.index(c.step(m)) {
+                self.update_vertex(j, start);
+            }
+        }
+    }
+
+    /// Expands cell `u` (optimised D* Lite, Koenig and Likhachev 2002,
+    /// fig. 4): a lowered cost-to-goal lowers the neighbours' lookahead
+    /// directly; a raised one recomputes only the neighbours that relied
+    /// on the old value.
+    fn expand(&mut self, u: usize, start: Cell) {
+        let cu = self.cell(u);
+        if self.g[u] > self.rhs[u] {
+            self.g[u] = self.rhs[u];
+            let gu = self.g[u];
+            for m in Move::ALL {
+                let Some(s) = self.index(cu.step(m)) else {
+                    continue;
+                };
+                self.touch(s);
+                if Some(self.cell(s)) != self.goal && self.known[s] != BLOCKED {
+                    // The move from s to u is diagonal when m is.
+                    let via = self.step_cost(m, u).saturating_add(gu);
+                    if via < self.rhs[s] {
+                        self.rhs[s] = via;
+                        self.queue(s, start);
+                    }
+                }
+            }
+        } else {
+            let old = self.g[u];
+            self.g[u] = INF;
+            for m in Move::ALL {
+                let Some(s) = self.index(cu.step(m)) else {
+                    continue;
+                };
+                self.touch(s);
+                if self.rhs[s] == self.step_cost(m, u).saturating_add(old) {
+                    self.lookahead(s);
+                    self.queue(s, start);
+                }
+            }
+            self.lookahead(u);
+            self.queue(u, start);
+        }
+    }
+
+    /// A new search towards `goal` from `start`.
+    fn reset(&mut self, goal: Cell, start: Cell) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        self.open.clear();
+        self.km = 0;
+        self.last = start;
+        self.goal = Some(goal);
+        if let Some(gi) = self.index(goal) {
+            self.touch(gi);
+            self.rhs[gi] = 0;
+            let k = self.key(gi, start);
+            self.push(gi, k);
+        }
+    }
+
+    /// Cell `i` holds its exact cost-to-goal: it is locally consistent and
+    /// the least key of the open list is above its own in the first part
+    /// (Lifelong Planning A*: a consistent cell whose key is below every
+    /// open key is exact; so is every cell whose exact key is, which takes
+    /// in every neighbour of the agent on a least-cost path).
+    fn settled(&self, i: usize, top: Option<Key>, start: Cell) -> bool {
+        self.g(i) == self.rhs(i) && top.is_none_or(|t| t.0 > self.key(i, start).0)
+    }
+
+    /// D* Lite's ComputeShortestPath, until every cell of `targets` is
+    /// settled: with the agent's cell alone, every neighbour on a
+    /// least-cost path holds its exact cost too, which fixes the move
+    /// whatever the search's history.
+    fn compute(&mut self, start: Cell, targets: &[usize]) {
+        // A bound that a correct search never reaches (each cell is
+        // expanded at most twice per search), against an endless loop.
+        let mut budget = 8 * self.known.len() + 1024;
+        while budget > 0 {
+            budget -= 1;
+            let top = self.top();
+            let top_key = top.map(|(k, _)| k);
+            if targets.iter().all(|&t| self.settled(t, top_key, start)) {
+                return;
+            }
+            let Some((k_old, u)) = top else { return };
+            let k_new = self.key(u, start);
+            if k_old < k_new {
+                self.push(u, k_new);
+                continue;
+            }
+            self.open.pop();
+            self.remove(u);
+            self.expand(u, start);
+        }
+    }
+
+    /// The candidate neighbour of least step cost plus cost-to-goal, ties
+    /// to the first in the move order, and that sum.
+    fn best(&self, start: Cell, candidates: &[usize]) -> Option<(u32, Move)> {
+        let mut best: Option<(u32, Move)> = None;
+        for &j in candidates {
+            let Some(m) = start.move_to(self.cell(j)) else {
+                continue;
+            };
+            let cost = self.step_cost(m, j).saturating_add(self.g(j));
+            if cost != INF && best.is_none_or(|(b, _)| cost < b) {
+                best = Some((cost, m));
+            }
+        }
+        best
+    }
+
+    /// The planned move from `start` towards `goal`, if the known map has a
+    /// path: the neighbour `may_enter` allows with the least step cost plus
+    /// cost-to-goal, ties to the first in the move order.
+    pub(crate) fn next(
+        &mut self,
+        start: Cell,
+        goal: Cell,
+        may_enter: impl Fn(Cell) -> bool,
+    ) -> Option<Move> {
+        let s = self.index(start)?;
+        self.index(goal)?;
+        if start == goal {
+            return None;
+        }
+        if self.goal != Some(goal) || self.km >= KM_LIMIT {
+            self.reset(goal, start);
+        } else {
+            // D* Lite: the agent moved (keys shift by the heuristic
+            // between its cells), then the costs that changed.
+            if start != self.last {
+                self.km = self.km.saturating_add(heuristic(self.last, start));
+                self.last = start;
+            }
+            // A cell outside this search has no cost-to-goal that others
+            // rely on; one without a cost-to-goal (g infinite) is relied
+            // on by none of its neighbours.
+            let changed = std::mem::take(&mut self.changed);
+            for &v in &changed {
+                if self.stamp[v] != self.generation {
+                    continue;
+                }
+                if self.g[v] != INF {
+                    self.update_around(v, start);
+                }
+                if self.known[v] == BLOCKED {
+                    self.update_vertex(v, start);
+                }
+            }
+            self.changed = changed;
+        }
+        self.changed.clear();
+        // The agent's cell, then the neighbours it may step onto.
+        let mut cells = [s; 9];
+        let mut n = 1;
+        for m in Move::ALL {
+            let c = start.step(m);
+            if let Some(j) = self.index(c)
+                && self.enter_cost(j) != INF
+                && may_enter(c)
+            {
+                cells[n] = j;
+                n += 1;
+            }
+        }
+        self.compute(start, &cells[..1]);
+        if self.open.len() > OPEN_COMPACT {
+            let (stamp, version, generation) = (&self.stamp, &self.version, self.generation);
+            self.open.retain(|&Reverse((_, _, i, v))| {
+                stamp[i as usize] == generation && version[i as usize] == v
+            });
+        }
+        let best = self.best(start, &cells[1..n]);
+        if best.is_some_and(|(cost, _)| cost == self.g(s)) {
+            return best.map(|(_, m)| m);
+        }
+        // No least-cost neighbour may be entered (visited past the loop
+        // limit): the others' exact costs decide, so settle them all.
+        self.compute(start, &cells[..n]);
+        self.best(start, &cells[1..n]).map(|(_, m)| m)
+    }
+
+    /// Cells the known map holds.
+    #[cfg(test)]
+    pub(crate) fn known_cells(&self) -> usize {
+        self.known.iter().filter(|k| **k != UNKNOWN).count()
+    }
+}
+
+/// An agent that follows D* Lite over its known map.
+#[derive(Debug)]
+pub struct Dstar {
+    agent: Agent,
+    planner: Box<Planner>,
+    /// Restored: rebuild the known map from memory at the next decision.
+    rebuild: bool,
+}
+
+impl Dstar {
+    pub fn new(cfg: AgentConfig, net: Network) -> Dstar {
+        Dstar {
+            agent: Agent::new(cfg, net),
+            planner: Box::default(),
+            rebuild: false,
+        }
+    }
+
+    pub(crate) fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    pub(crate) fn agent_mut(&mut self) -> &mut Agent {
+        &mut self.agent
+    }
+
+    /// After [`Agent::restore`]: the known map is rebuilt from the
+    /// restored memory at the next decision, which has the terrain at hand.
+    pub(crate) fn restored(&mut self) {
+        self.rebuild = true;
+    }
+
+    /// One decision (`docs/policies.md`): look, update the known map,
+    /// plan; the evader flees a sensed pursuer with the greedy step; no path
+    /// in the known map (the goal walled off) falls back to the greedy step
+    /// too. Violations as the fuzzy agent counts them (`SPEC §6.6`).
+    pub fn decide(&mut self, obs: &Observation, w: &Window<'_>) -> Decision {
+        let pos = obs.position;
+        self.agent.begin_plain(pos);
+        self.planner.ensure(w);
+        if self.rebuild {
+            self.rebuild = false;
+            self.planner.forget();
+            // Every cell decided on, this one included (just arrived).
+            let mut cells: Vec<Cell> = self.agent.memory().visits.keys().copied().collect();
+            cells.sort_unstable_by_key(|c| (c.y, c.x));
+            for c in cells {
+                self.planner.observe(&w.recentred(c));
+            }
+        } else {
+            self.planner.observe(w);
+        }
+        let target = self.agent.final_target(obs);
+        let heading = Heading::of(self.agent.config().role, obs.opponent, target);
+        let planned = match heading {
+            Heading::Away(_) => None,
+            Heading::Toward(t) => {
+                let goal = self.planner.clamp(t);
+                let agent = &self.agent;
+                self.planner.next(pos, goal, |c| agent.may_enter(w, c))
+            }
+        };
+        let (step, kind) = match planned {
+            Some(m) => (Some(m), StepKind::Planned),
+            None => (greedy::step(&self.agent, pos, heading, w), StepKind::Greedy),
+        };
+        let violations = step.map_or(0, |m| {
+            self.agent
+                .violations_toward(pos, target, obs.opponent, w, pos.step(m))
+        });
+        self.agent.end_plain();
+        Decision {
+            step,
+            kind,
+            temp_destination: None,
+            violations,
+            delay_high: false,
+        }
+    }
+
+    #[cfg(test)]
+    pub(crate) fn planner(&self) -> &Planner {
+        &self.planner
+    }
+}
