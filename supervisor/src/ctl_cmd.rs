@@ -1,6 +1,8 @@
 //! `peg ctl`: acts on a running game through its control channel
 //! (CONTRACT: `peg ctl [--game ID] status|restart ROLE|replace ROLE --cmd "..."`).
-//! `status` and `restart ROLE` are answered now; `replace` is not yet.
+//! Restarts and replacements happen at the next tick boundary; the new
+//! process continues from the agent's state after its last answer, and the
+//! result and replay record it (`events`).
 
 use anyhow::{Context, Result, bail};
 use peg_supervisor::processes;
@@ -27,7 +29,10 @@ pub enum Action {
     /// Restart an agent process at the next tick boundary, from its state
     /// after its last answer (the game goes on as if nothing happened).
     Restart { role: String },
-    /// Replace an agent process by another command (not available yet).
+    /// Replace an agent process by another command at the next tick
+    /// boundary (e.g. `--cmd "peg-agent --policy greedy"`); the supervisor
+    /// appends `--game ID --role ROLE --resume`, and the new process
+    /// continues from the replaced one's state.
     Replace {
         role: String,
         #[arg(long, value_name = "CMD")]
@@ -43,13 +48,7 @@ pub fn run(args: CtlArgs) -> Result<ExitCode> {
     };
     match args.action {
         Action::Status { json } => {
-            let line = processes::ctl_request(&game, base, "status")
-                .with_context(|| format!("game `{game}` is not running on this machine"))?;
-            let v: serde_json::Value = serde_json::from_str(&line)
-                .with_context(|| format!("game `{game}` answered `{}`", line.trim()))?;
-            if let Some(e) = v.get("error") {
-                bail!("game `{game}`: {e}");
-            }
+            let v = request(&game, base, "status")?;
             if json {
                 println!("{}", serde_json::to_string(&v)?);
             } else {
@@ -70,20 +69,31 @@ pub fn run(args: CtlArgs) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Action::Restart { role } => {
-            let line = processes::ctl_request(&game, base, &format!("restart {role}"))
-                .with_context(|| format!("game `{game}` is not running on this machine"))?;
-            let v: serde_json::Value = serde_json::from_str(&line)
-                .with_context(|| format!("game `{game}` answered `{}`", line.trim()))?;
-            if let Some(e) = v.get("error") {
-                bail!("game `{game}`: {e}");
-            }
+            request(&game, base, &format!("restart {role}"))?;
             println!("game {game}: the {role} restarts at the next tick");
             Ok(ExitCode::SUCCESS)
         }
-        Action::Replace { role, .. } => {
-            bail!("peg ctl replace {role}: not available yet (only `status` and `restart`)")
+        Action::Replace { role, cmd } => {
+            if cmd.trim().is_empty() || cmd.contains(['\t', '\n']) {
+                bail!("--cmd: expected a command line (program and its options, one line)");
+            }
+            request(&game, base, &format!("replace {role}\t{cmd}"))?;
+            println!("game {game}: `{cmd}` takes the {role}'s seat at the next tick");
+            Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// Sends one request to the game and fails on an error answer.
+fn request(game: &str, base: &std::path::Path, line: &str) -> Result<serde_json::Value> {
+    let answer = processes::ctl_request(game, base, line)
+        .with_context(|| format!("game `{game}` is not running on this machine"))?;
+    let v: serde_json::Value = serde_json::from_str(&answer)
+        .with_context(|| format!("game `{game}` answered `{}`", answer.trim()))?;
+    if let Some(e) = v.get("error") {
+        bail!("game `{game}`: {e}");
+    }
+    Ok(v)
 }
 
 /// The id of the one game whose control socket answers, for `peg ctl`

@@ -4,11 +4,11 @@
 
 use crate::referee::{PlayerFault, Players, Proposal, Referee, RefereeError, Tick};
 use crate::result::{
-    AgentResult, CaptureRecord, DecisionUs, EndRecord, GameResult, REPLAY_FORMAT, ReplayHeader,
-    Roles, TickRecord,
+    AgentResult, CaptureRecord, DecisionUs, EndRecord, EventRecord, GameResult, REPLAY_FORMAT,
+    ReplayHeader, Roles, TickRecord,
 };
 use hdrhistogram::Histogram;
-use peg_agent::{Agent, AgentConfig, Network, NetworkError, Observation, Window};
+use peg_agent::{Agent, AgentConfig, Network, NetworkError, Observation, Player, Window};
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain, TerrainView};
@@ -89,12 +89,13 @@ impl Timing {
 #[derive(Debug)]
 struct Seat {
     role: AgentRole,
-    agent: Agent,
+    agent: Player,
     timing: Timing,
 }
 
 /// The in-process host: owns the agents and answers the referee by
-/// calling [`Agent::decide`] on a [`Window`] of the shared terrain.
+/// calling [`Player::decide`] on a [`Window`] of the shared terrain: each
+/// agent plays the policy its scenario names (`policy`, docs/policies.md).
 #[derive(Debug)]
 pub struct InProcess<'t> {
     view: TerrainView<'t>,
@@ -128,7 +129,7 @@ impl<'t> InProcess<'t> {
             })?;
             seats.push(Seat {
                 role: a.role,
-                agent: Agent::new(cfg, net),
+                agent: Player::new(a.policy, cfg, net),
                 timing: Timing::default(),
             });
         }
@@ -154,7 +155,13 @@ impl<'t> InProcess<'t> {
 
     /// The agent of `role`, e.g. to record snapshots of its decisions
     /// (`Agent::set_recording`, then `Agent::snapshot` after a tick).
+    /// Only the fuzzy agent has them: `None` for the other policies.
     pub fn agent_mut(&mut self, role: AgentRole) -> Option<&mut Agent> {
+        self.player_mut(role).and_then(Player::fuzzy_mut)
+    }
+
+    /// The player of `role`, whatever its policy.
+    pub fn player_mut(&mut self, role: AgentRole) -> Option<&mut Player> {
         self.seats
             .iter_mut()
             .find(|s| s.role == role)
@@ -163,7 +170,7 @@ impl<'t> InProcess<'t> {
 
     /// Starts `role`'s learner from saved values (`SPEC §7`).
     pub fn set_learner(&mut self, role: AgentRole, learner: Learner) {
-        if let Some(a) = self.agent_mut(role) {
+        if let Some(a) = self.player_mut(role) {
             a.set_learner(learner);
         }
     }
@@ -173,7 +180,7 @@ impl<'t> InProcess<'t> {
     pub fn finish_learning(&mut self, positions: impl Iterator<Item = (AgentRole, Cell)>) {
         for (role, pos) in positions {
             let view = self.view;
-            if let Some(a) = self.agent_mut(role) {
+            if let Some(a) = self.player_mut(role) {
                 a.finish(pos, &Window::new(view, pos));
             }
         }
@@ -259,11 +266,14 @@ pub struct GameReport {
 pub struct Replay {
     pub header: ReplayHeader,
     pub ticks: Vec<TickRecord>,
+    /// Process events, in order (each before its tick's line in the file).
+    pub events: Vec<EventRecord>,
     pub end: EndRecord,
 }
 
 impl Replay {
-    /// `replay.jsonl` bytes: header, ticks, end, one JSON object a line.
+    /// `replay.jsonl` bytes: header, ticks (each after the events of its
+    /// tick), end, one JSON object a line.
     pub fn to_jsonl(&self) -> Vec<u8> {
         fn line(out: &mut Vec<u8>, v: &impl serde::Serialize) {
             serde_json::to_writer(&mut *out, v).expect("replay records always serialise");
@@ -271,7 +281,11 @@ impl Replay {
         }
         let mut out = Vec::with_capacity(256 * (self.ticks.len() + 2));
         line(&mut out, &self.header);
+        let mut events = self.events.iter().peekable();
         for t in &self.ticks {
+            while let Some(e) = events.next_if(|e| e.tick <= t.tick) {
+                line(&mut out, e);
+            }
             line(&mut out, t);
         }
         line(&mut out, &self.end);
@@ -365,6 +379,14 @@ pub trait Host: Players {
     /// The learners after the game (learning modes), to save.
     fn learners(&self) -> Vec<(AgentRole, Learner)> {
         Vec::new()
+    }
+    /// What was done to processes since the last call (multi-process).
+    fn take_events(&mut self) -> Vec<EventRecord> {
+        Vec::new()
+    }
+    /// Times the world process was restarted (multi-process).
+    fn world_restarts(&self) -> u32 {
+        0
     }
 }
 
@@ -461,6 +483,7 @@ pub fn play_on<H: Host>(
     let mut paths: Vec<(AgentRole, Vec<Cell>)> =
         referee.tallies().map(|t| (t.role, vec![t.start])).collect();
     let mut ticks = Vec::new();
+    let mut events = Vec::new();
     if opts.record {
         ticks.reserve(scenario.max_ticks.min(100_000) as usize);
     }
@@ -469,6 +492,7 @@ pub fn play_on<H: Host>(
         hooks.before(referee.tick() + 1, host);
         let tick = referee.step(host)?;
         host.committed(&tick)?;
+        events.extend(host.take_events());
         if opts.record {
             for a in tick.agents() {
                 if let Some((_, p)) = paths.iter_mut().find(|(r, _)| *r == a.role)
@@ -490,6 +514,7 @@ pub fn play_on<H: Host>(
     let outcome = referee.outcome().expect("the loop ends on an outcome");
     let finals: Vec<(AgentRole, Cell)> = referee.tallies().map(|t| (t.role, t.position)).collect();
     host.finish(&finals)?;
+    events.extend(host.take_events());
     tracing::info!(
         outcome = outcome.name(),
         ticks = referee.tick(),
@@ -517,6 +542,8 @@ pub fn play_on<H: Host>(
             pursuer: c.pursuer,
         }),
         trajectory_hash: hash.clone(),
+        events: events.clone(),
+        world_restarts: host.world_restarts(),
     };
     let replay = opts.record.then(|| Replay {
         header: ReplayHeader {
@@ -524,6 +551,7 @@ pub fn play_on<H: Host>(
             ..replay_header(scenario, view, &opts.game)
         },
         ticks,
+        events,
         end: EndRecord {
             kind: "end".into(),
             outcome,

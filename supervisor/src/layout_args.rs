@@ -5,6 +5,7 @@
 use anyhow::{Context, Result};
 use peg_supervisor::game::{GameOptions, GameReport};
 use peg_supervisor::processes::{self, Commands, Launch, ProcessError};
+use peg_supervisor::transport::Transport;
 use peg_world::{Scenario, Terrain};
 use std::time::Duration;
 
@@ -38,6 +39,10 @@ pub struct LayoutArgs {
     /// of its crashes (capped at 5 s).
     #[arg(long, value_name = "MS", default_value_t = 0)]
     pub restart_backoff_ms: u64,
+    /// Take an agent that missed this many deadlines in a row for hung:
+    /// kill it and restart it from its state (0: never).
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    pub max_missed: u32,
 }
 
 impl LayoutArgs {
@@ -67,29 +72,33 @@ impl LayoutArgs {
             restart: processes::RestartPolicy {
                 max_restarts: self.max_restarts,
                 backoff: Duration::from_millis(self.restart_backoff_ms),
+                max_missed: self.max_missed,
             },
         })
     }
 }
 
-/// Plays the game one process per role. `None` when SIGINT/SIGTERM
-/// stopped it (the processes are stopped and the services removed).
+/// Plays the game one process per role over `transport`. `None` when
+/// SIGINT/SIGTERM stopped it (the processes are stopped and the services
+/// or sockets removed).
 pub fn play(
     scenario: &Scenario,
     terrain: &Terrain,
     label: &str,
     opts: &GameOptions,
     layout: &LayoutArgs,
+    transport: Transport,
 ) -> Result<Option<GameReport>> {
     peg_ipc::install_stop_signals();
     let deadline = opts.deadline.unwrap_or(Duration::from_secs(2));
     let launch = layout.launch(&opts.game, deadline)?;
-    match processes::play_multi(scenario, terrain, label, opts, &launch) {
+    match peg_supervisor::transport::play(transport, scenario, terrain, label, opts, &launch) {
         Ok((report, stats)) => {
             let o = stats.overhead.summary();
             tracing::info!(
                 overhead_p50_us = o.p50,
                 overhead_p99_us = o.p99,
+                transport = transport.name(),
                 "turn overhead"
             );
             Ok(Some(report))

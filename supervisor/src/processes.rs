@@ -22,8 +22,9 @@
 
 use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
 use crate::learning;
-use crate::referee::{PlayerFault, Players, Proposal, Tick};
+use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
+use crate::result::{EventKind, EventRecord};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -40,9 +41,8 @@ use peg_world::shm::{
 use peg_world::{Cell, Scenario, Terrain};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
+use std::process::{Child, ExitStatus};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -122,6 +122,23 @@ impl Commands {
         line.split_whitespace().map(str::to_string).collect()
     }
 
+    /// Splits `line` like [`Commands::split`]; a bare `peg-agent` or
+    /// `peg-world` (no folder) means the one beside the running `peg`, as
+    /// the default commands do (`peg ctl replace --cmd "peg-agent ..."`).
+    pub fn split_beside_peg(line: &str) -> Vec<String> {
+        let mut argv = Commands::split(line);
+        if let Some(prog) = argv.first_mut()
+            && (prog == "peg-agent" || prog == "peg-world")
+            && let Some(dir) = std::env::current_exe()
+                .ok()
+                .and_then(|e| e.parent().map(Path::to_path_buf))
+            && dir.join(&*prog).exists()
+        {
+            *prog = dir.join(&*prog).display().to_string();
+        }
+        argv
+    }
+
     fn agent(&self, role: AgentRole) -> &[String] {
         match role {
             AgentRole::Rover => &self.rover,
@@ -148,14 +165,17 @@ pub struct Launch {
     pub restart: RestartPolicy,
 }
 
-/// Restarts of agent processes that die during a game: each is restarted
-/// from the state after its last answer, at most `max_restarts` times per
-/// agent (a crash beyond that ends the game with an error), after
-/// `backoff` doubled per earlier crash of that agent (capped at 5 s).
+/// Restarts of agent processes that die or hang during a game: each is
+/// restarted from the state after its last answer, at most `max_restarts`
+/// times per agent (a fault beyond that ends the game with an error),
+/// after `backoff` doubled per earlier fault of that agent (capped at 5 s).
+/// An agent that missed `max_missed` deadlines in a row is taken for hung:
+/// killed and restarted the same way (0: never).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RestartPolicy {
     pub max_restarts: u32,
     pub backoff: Duration,
+    pub max_missed: u32,
 }
 
 impl Default for RestartPolicy {
@@ -163,9 +183,17 @@ impl Default for RestartPolicy {
         RestartPolicy {
             max_restarts: 3,
             backoff: Duration::ZERO,
+            max_missed: 3,
         }
     }
 }
+
+/// Requests remembered per agent, to apply late answers' state deltas.
+const SENT_KEPT: usize = 16;
+
+/// How often a wait for answers looks at the agents' processes: a death
+/// is noticed within this (issue 7: "within a few milliseconds").
+pub const DEATH_POLL: Duration = Duration::from_millis(2);
 
 /// One process of the game, as `peg ctl status` shows it.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -189,12 +217,17 @@ struct Proc {
     cmd: String,
     child: Child,
     exited: Option<ExitStatus>,
+    /// When [`Proc::poll`] first saw it gone.
+    exited_at: Option<Instant>,
 }
 
 impl Proc {
     fn poll(&mut self) -> Option<ExitStatus> {
         if self.exited.is_none() {
             self.exited = self.child.try_wait().ok().flatten();
+            if self.exited.is_some() {
+                self.exited_at = Some(Instant::now());
+            }
         }
         self.exited
     }
@@ -217,9 +250,15 @@ struct Seat {
     /// The agent's state after its last answer (`AgentState::apply` of
     /// each answer's delta): what a restarted process continues from.
     state: AgentState,
-    /// The newest observations sent, `(seq, cell)`, to apply late answers' deltas.
-    sent: Vec<(u64, Cell)>,
-    /// Restarts so far (crashes and `peg ctl restart`), and crashes alone.
+    /// The newest observations sent, `(seq, tick, cell)`, to apply late
+    /// answers' deltas.
+    sent: Vec<(u64, u32, Cell)>,
+    /// This tick's answer was refused unread (a hostile or broken agent).
+    refused: Option<Rejection>,
+    /// Deadlines missed in a row (a hang, at `RestartPolicy::max_missed`).
+    missed_in_row: u32,
+    /// Restarts so far (crashes, hangs, `peg ctl restart` and `replace`),
+    /// and faults (crashes and hangs) alone.
     restarts: u32,
     crashes: u32,
     /// The publisher of the last state handed to a restarted process.
@@ -227,27 +266,63 @@ struct Seat {
 }
 
 impl Seat {
-    /// Takes every message waiting on `move/<role>`: each MOVE's delta goes
-    /// into the state copy, and the answer to `seq` is kept.
+    /// Takes every message waiting on `move/<role>`: each good MOVE's delta
+    /// goes into the state copy, and the answer to `seq` is kept. Anything
+    /// else an agent sends refuses this tick's answer (issue 7: rejected
+    /// and counted, never fatal): another kind of message, an answer to no
+    /// request, an answer to `seq` for another tick or that cannot be read.
     fn drain(&mut self, seq: u64) {
         while let Ok(Some(m)) = self.moves.receive() {
+            let role = self.role.name();
             if m.kind != move_kind::MOVE {
+                tracing::warn!(role, kind = m.kind, "not a move: refused");
+                self.refuse(Rejection::Malformed);
                 continue;
             }
-            let at = self.sent.iter().find(|(q, _)| *q == m.seq).map(|(_, c)| *c);
-            match at.map(|c| wire::delta(&m, c)) {
-                Some(Ok(d)) => self.state.apply(&d),
-                Some(Err(e)) => {
-                    tracing::warn!(role = self.role.name(), error = %e, "bad state delta")
+            let Some(&(_, tick, at)) = self.sent.iter().find(|(q, _, _)| *q == m.seq) else {
+                tracing::warn!(role, seq = m.seq, "answer to no request: refused");
+                self.refuse(Rejection::WrongTick);
+                continue;
+            };
+            if m.tick != tick {
+                tracing::warn!(
+                    role,
+                    seq = m.seq,
+                    tick = m.tick,
+                    asked = tick,
+                    "wrong tick: refused"
+                );
+                if m.seq == seq {
+                    self.refuse(Rejection::WrongTick);
                 }
-                None => {
-                    tracing::warn!(role = self.role.name(), seq = m.seq, "answer to no request")
-                }
+                continue;
             }
-            if m.seq == seq {
+            if let Err(e) = wire::answer(&m) {
+                tracing::warn!(role, error = %e, "unreadable answer: refused");
+                if m.seq == seq {
+                    self.refuse(Rejection::Malformed);
+                }
+                continue;
+            }
+            match wire::delta(&m, at) {
+                Ok(d) => self.state.apply(&d),
+                Err(e) => tracing::warn!(role, error = %e, "bad state delta"),
+            }
+            if m.seq == seq && self.refused.is_none() {
                 self.answer = Some(*m);
             }
         }
+    }
+
+    fn refuse(&mut self, why: Rejection) {
+        if self.answer.is_none() {
+            self.refused.get_or_insert(why);
+        }
+    }
+
+    /// This tick is answered, one way or the other.
+    fn answered(&self) -> bool {
+        self.answer.is_some() || self.refused.is_some()
     }
 }
 
@@ -268,10 +343,14 @@ struct LearnSeat {
 pub struct TurnStats {
     /// From the first observation sent to the last answer in.
     pub turn: Timing,
+    /// From an agent's death noticed (within [`DEATH_POLL`]) to its
+    /// restarted process's answer in (issue 7's recovery benchmark).
+    pub recovery: Timing,
     /// Turn time minus the slower agent's own decision time.
     pub overhead: Timing,
-    /// Each agent's time from its start to the terrain in hand and its
-    /// agent built, as it reports in its hello.
+    /// Each agent's own attach work, as it reports in its hello: node and
+    /// ports, plus from the terrain sample found to the view ready (not the
+    /// wait for the world to build the terrain; `docs/processes.md`).
     pub attach: Vec<(AgentRole, Duration)>,
     /// Start-up, from [`MultiProcess::start`]: until the world's terrain
     /// was checked, and until every agent's hello.
@@ -302,8 +381,18 @@ pub struct MultiProcess {
     identity: String,
     finish_timeout: Duration,
     restart: RestartPolicy,
-    /// `peg ctl restart ROLE` requests, done at the next tick boundary.
+    /// `peg ctl restart ROLE` and `replace ROLE CMD` requests, done at the
+    /// next tick boundary.
     requests: Arc<Mutex<Vec<String>>>,
+    /// What was done to processes since the last [`Host::take_events`].
+    events: Vec<EventRecord>,
+    /// The world's command line and arguments, its terrain's digest and
+    /// the last committed state: what a restarted world needs.
+    world_argv: Vec<String>,
+    world_args: Vec<String>,
+    digest: String,
+    last_commit: Option<GameState>,
+    world_restarts: u32,
     node: Option<Node<ipc::Service>>,
     domain: Domain,
     _lock: OwnerLock,
@@ -425,6 +514,12 @@ impl MultiProcess {
             finish_timeout: launch.attach_timeout,
             restart: launch.restart,
             requests,
+            events: Vec::new(),
+            world_argv: launch.commands.world.clone(),
+            world_args: Vec::new(),
+            digest: String::new(),
+            last_commit: None,
+            world_restarts: 0,
             node: None,
             domain,
             _lock: lock,
@@ -433,14 +528,16 @@ impl MultiProcess {
         // The world, and right after it the agents, which attach while the
         // world builds its terrain (the start-up runs in parallel).
         let scenario_arg = scenario_path.display().to_string();
-        host.spawn(
-            "world",
-            &launch.commands.world,
-            &["--game", &launch.game, "--scenario", &scenario_arg],
-        )?;
+        host.world_args = ["--game", &launch.game, "--scenario", &scenario_arg]
+            .map(String::from)
+            .to_vec();
+        let world_args = host.world_args.clone();
+        let world_args: Vec<&str> = world_args.iter().map(String::as_str).collect();
+        host.spawn("world", &launch.commands.world, &world_args)?;
         let attach_deadline = Instant::now() + launch.attach_timeout;
         // Our own digest while the world builds its terrain.
         let ours = terrain.view().digest();
+        host.digest = ours.clone();
         if scenario.mode.learns() {
             host.identity = learning::identity(scenario, &ours);
         }
@@ -518,7 +615,9 @@ impl MultiProcess {
                 learn,
                 argv: launch.commands.agent(a.role).to_vec(),
                 state: AgentState::initial(start_learner),
-                sent: Vec::with_capacity(4),
+                sent: Vec::with_capacity(SENT_KEPT),
+                refused: None,
+                missed_in_row: 0,
                 restarts: 0,
                 crashes: 0,
                 restore: None,
@@ -530,7 +629,7 @@ impl MultiProcess {
             &mut host.procs,
             0,
             attach_deadline,
-            launch,
+            launch.attach_timeout,
             || terrain_sub.has_samples().unwrap_or(false),
         )?;
         let sample = terrain_sub
@@ -569,7 +668,7 @@ impl MultiProcess {
                 &mut host.procs,
                 proc,
                 attach_deadline,
-                launch,
+                launch.attach_timeout,
                 ready,
             )?;
             let p = &host.procs[proc];
@@ -617,42 +716,14 @@ impl MultiProcess {
         argv: &[String],
         extra: &[&str],
     ) -> Result<usize, ProcessError> {
-        let (prog, own) = argv
-            .split_first()
-            .ok_or_else(|| ProcessError::EmptyCommand(role.to_string()))?;
-        let cmd_line = argv.join(" ");
-        let mut cmd = Command::new(prog);
-        cmd.args(own)
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null());
-        let parent = std::process::id() as libc::pid_t;
-        // SAFETY: only async-signal-safe calls between fork and exec.
-        unsafe {
-            cmd.pre_exec(move || {
-                // Own process group: a terminal's Ctrl-C goes to `peg`
-                // alone, which stops the game in order.
-                libc::setpgid(0, 0);
-                // Die with the supervisor, even when it is SIGKILLed.
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
-                if libc::getppid() != parent {
-                    libc::_exit(1);
-                }
-                Ok(())
-            });
-        }
-        let child = cmd.spawn().map_err(|source| ProcessError::Spawn {
-            role: role.to_string(),
-            cmd: cmd_line.clone(),
-            source,
-        })?;
-        tracing::info!(role, pid = child.id(), cmd = %cmd_line, "started");
+        let (child, cmd_line) = crate::child::spawn(role, argv, extra)?;
         let pid = child.id();
         self.procs.push(Proc {
             role: role.to_string(),
             cmd: cmd_line,
             child,
             exited: None,
+            exited_at: None,
         });
         self.status
             .lock()
@@ -669,9 +740,17 @@ impl MultiProcess {
     /// Restarts the agent of seat `i` from its last committed state
     /// (`docs/processes.md`, "Restarts"): cleans up the dead process's
     /// iceoryx2 resources, starts the same command line with `--resume`,
-    /// waits for its hello and sends it the state on `restore/<role>`. A
-    /// crash (`crash`) beyond the policy's limit is an error instead.
-    fn restart(&mut self, i: usize, why: &str, crash: bool) -> Result<(), String> {
+    /// waits for its hello and sends it the state on `restore/<role>`.
+    /// `argv` replaces the command line (`peg ctl replace`). A fault
+    /// (crash or hang) beyond the policy's limit is an error instead.
+    fn restart(
+        &mut self,
+        i: usize,
+        why: &str,
+        kind: EventKind,
+        argv: Option<Vec<String>>,
+    ) -> Result<(), String> {
+        let crash = matches!(kind, EventKind::CrashRestart | EventKind::HangRestart);
         let role = self.seats[i].role.name();
         let old = self.seats[i].proc;
         let cmd = self.procs[old].cmd.clone();
@@ -716,7 +795,11 @@ impl MultiProcess {
         }
         self.seats[i].restore = None;
         let game = self.domain.game().to_string();
+        if let Some(argv) = argv {
+            self.seats[i].argv = argv;
+        }
         let argv = self.seats[i].argv.clone();
+        let cmd = argv.join(" ");
         let new = self
             .spawn(role, &argv, &["--game", &game, "--role", role, "--resume"])
             .map_err(|e| e.to_string())?;
@@ -787,21 +870,128 @@ impl MultiProcess {
             .send()
             .map_err(|e| lost(format!("restore send: {e:?}")))?;
         s.restore = Some(publisher);
+        s.missed_in_row = 0;
         let _ = s.obs_ready.notify();
         self.set_state(old, "running");
         tracing::info!(role, bytes = bytes.len(), "agent restarted from its state");
+        let tick = self.status.lock().expect("status lock").tick + 1;
+        self.events
+            .push(EventRecord::new(tick, role, kind, &cmd, why));
         Ok(())
     }
 
-    /// Does the `peg ctl` requests that came since the last tick.
+    /// Restarts the world process after it died (issue 7): the agents keep
+    /// the terrain sample they hold (samples stay readable after their
+    /// publisher is gone), the new world publishes the same terrain —
+    /// checked against the digest again — and gets the last committed state.
+    fn restart_world(&mut self, why: &str) -> Result<(), ProcessError> {
+        self.world_restarts += 1;
+        tracing::warn!(why, restarts = self.world_restarts, "restarting the world");
+        let p = &mut self.procs[0];
+        if p.poll().is_none() {
+            let _ = p.child.kill();
+            p.exited = p.child.wait().ok();
+        }
+        let node = self.node.as_ref().expect("a running game has its node");
+        node.try_cleanup_dead_nodes();
+        let terrain_sub = services::terrain(node, &self.domain)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| iox("terrain subscriber")(&e))?;
+        let argv = self.world_argv.clone();
+        let args: Vec<String> = self.world_args.clone();
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let new = self.spawn("world", &argv, &args)?;
+        self.procs.swap_remove(0);
+        self.status
+            .lock()
+            .expect("status lock")
+            .processes
+            .swap_remove(1);
+        debug_assert_eq!(new, self.procs.len());
+        let deadline = Instant::now() + self.finish_timeout;
+        let launch_timeout = self.finish_timeout;
+        wait_attach(
+            &self.wake,
+            &mut self.procs,
+            0,
+            deadline,
+            launch_timeout,
+            || terrain_sub.has_samples().unwrap_or(false),
+        )?;
+        let sample = terrain_sub
+            .receive()
+            .map_err(|e| iox("terrain receive")(&e))?
+            .expect("has_samples said so");
+        let theirs = sample.user_header().digest_str().to_string();
+        if theirs != self.digest {
+            return Err(ProcessError::TerrainMismatch {
+                world: theirs,
+                ours: self.digest.clone(),
+            });
+        }
+        drop(sample);
+        if let Some(st) = self.last_commit {
+            self.send_commit(st);
+        }
+        self.set_state(0, "running");
+        let tick = self.status.lock().expect("status lock").tick + 1;
+        let cmd = argv.join(" ");
+        self.events.push(EventRecord::new(
+            tick,
+            "world",
+            EventKind::WorldRestart,
+            &cmd,
+            why,
+        ));
+        Ok(())
+    }
+
+    /// Hands a committed state to the world. The world is off the turn's
+    /// critical path: a failed commit is logged, never fatal to the game.
+    fn send_commit(&self, st: GameState) {
+        if let Err(e) = self.commit.send_copy(st) {
+            tracing::warn!(error = ?e, "commit not sent to the world");
+        } else {
+            let _ = self
+                .world
+                .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
+        }
+    }
+
+    /// At a tick boundary: restarts a dead world, then does the `peg ctl`
+    /// requests that came since the last tick.
     fn serve_requests(&mut self) -> Result<(), String> {
+        if let Some(st) = self.procs[0].poll() {
+            self.restart_world(&format!("exited ({st})"))
+                .map_err(|e| format!("the world could not be restarted: {e}"))?;
+        }
         let reqs: Vec<String> = std::mem::take(&mut *self.requests.lock().expect("requests"));
         for r in reqs {
-            if let Some(role) = r.strip_prefix("restart ") {
-                let Some(i) = self.seats.iter().position(|s| s.role.name() == role) else {
-                    continue;
-                };
-                self.restart(i, "restart requested by peg ctl", false)?;
+            let (verb, rest) = r.split_once(' ').unwrap_or((&r, ""));
+            let (role, cmd) = rest.split_once('\t').unwrap_or((rest, ""));
+            let Some(i) = self.seats.iter().position(|s| s.role.name() == role) else {
+                continue;
+            };
+            match verb {
+                "restart" => {
+                    self.restart(
+                        i,
+                        "restart requested by peg ctl",
+                        EventKind::CtlRestart,
+                        None,
+                    )?;
+                }
+                "replace" => {
+                    let argv = Commands::split_beside_peg(cmd);
+                    self.restart(
+                        i,
+                        "replacement requested by peg ctl",
+                        EventKind::Replace,
+                        Some(argv),
+                    )?;
+                }
+                _ => {}
             }
         }
         Ok(())
@@ -910,7 +1100,7 @@ fn wait_attach(
     procs: &mut [Proc],
     proc: usize,
     deadline: Instant,
-    launch: &Launch,
+    timeout: Duration,
     ready: impl FnMut() -> bool,
 ) -> Result<(), ProcessError> {
     let mut dead = None;
@@ -930,7 +1120,7 @@ fn wait_attach(
             Err(ProcessError::AttachTimeout {
                 role: p.role.clone(),
                 cmd: p.cmd.clone(),
-                ms: launch.attach_timeout.as_millis() as u64,
+                ms: timeout.as_millis() as u64,
             })
         }
         Waited::Stopped => match dead {
@@ -967,11 +1157,13 @@ impl Players for MultiProcess {
         &mut self,
         asks: &[(AgentRole, Observation)],
     ) -> Vec<Result<Proposal, PlayerFault>> {
+        let lost = |why: String| -> Vec<Result<Proposal, PlayerFault>> {
+            asks.iter()
+                .map(|_| Err(PlayerFault::Lost(why.clone())))
+                .collect()
+        };
         if let Err(e) = self.serve_requests() {
-            return asks
-                .iter()
-                .map(|_| Err(PlayerFault::Lost(e.clone())))
-                .collect();
+            return lost(e);
         }
         self.seq += 1;
         let seq = self.seq;
@@ -979,37 +1171,28 @@ impl Players for MultiProcess {
         let mut sent = Instant::now();
         for (role, obs) in asks {
             let Some(i) = self.seats.iter().position(|s| s.role == *role) else {
-                return asks
-                    .iter()
-                    .map(|_| {
-                        Err(PlayerFault::Lost(format!(
-                            "no {} in this game",
-                            role.name()
-                        )))
-                    })
-                    .collect();
+                return lost(format!("no {} in this game", role.name()));
             };
             let s = &mut self.seats[i];
             s.answer = None;
-            if s.sent.len() == 4 {
+            s.refused = None;
+            if s.sent.len() == SENT_KEPT {
                 s.sent.remove(0);
             }
-            s.sent.push((seq, obs.position));
+            s.sent.push((seq, obs.tick, obs.position));
             if let Err(e) = s
                 .obs
                 .send_copy(wire::obs_msg(obs, seq))
                 .map(|_| s.obs_ready.notify())
             {
-                return asks
-                    .iter()
-                    .map(|_| Err(PlayerFault::Lost(format!("observation not sent: {e:?}"))))
-                    .collect();
+                return lost(format!("observation not sent: {e:?}"));
             }
             idx.push(i);
         }
-        let proc_of: Vec<usize> = idx.iter().map(|&i| self.seats[i].proc).collect();
         let mut restarted = false;
+        let mut recovering: Vec<(usize, Instant)> = Vec::new();
         let waited = loop {
+            let proc_of: Vec<usize> = idx.iter().map(|&i| self.seats[i].proc).collect();
             let seats = &mut self.seats;
             let procs = &mut self.procs;
             let ready = || {
@@ -1017,12 +1200,19 @@ impl Players for MultiProcess {
                 for &i in &idx {
                     // Late answers to earlier ticks only update the state copy.
                     seats[i].drain(seq);
-                    all &= seats[i].answer.is_some();
+                    all &= seats[i].answered();
                 }
                 all
             };
             let give_up = || proc_of.iter().any(|&p| procs[p].poll().is_some());
-            let waited = wait_for(&self.wake, sent + self.deadline, self.spin, ready, give_up);
+            let waited = peg_ipc::wait_for_sliced(
+                &self.wake,
+                sent + self.deadline,
+                self.spin,
+                DEATH_POLL,
+                ready,
+                give_up,
+            );
             if waited.is_err() || peg_ipc::stop_requested() {
                 break waited;
             }
@@ -1032,7 +1222,7 @@ impl Players for MultiProcess {
             for (k, &i) in idx.iter().enumerate() {
                 let s = &mut self.seats[i];
                 s.drain(seq);
-                if s.answer.is_none()
+                if !s.answered()
                     && let Some(st) = self.procs[s.proc].poll()
                 {
                     dead.push((k, i, st));
@@ -1042,12 +1232,12 @@ impl Players for MultiProcess {
                 break waited;
             }
             for (k, i, st) in dead {
+                let noticed = self.procs[self.seats[i].proc].exited_at;
+                recovering.push((i, noticed.unwrap_or_else(Instant::now)));
                 self.seats[i].crashes += 1;
-                if let Err(e) = self.restart(i, &format!("exited ({st})"), true) {
-                    return asks
-                        .iter()
-                        .map(|_| Err(PlayerFault::Lost(e.clone())))
-                        .collect();
+                let why = format!("exited ({st})");
+                if let Err(e) = self.restart(i, &why, EventKind::CrashRestart, None) {
+                    return lost(e);
                 }
                 let s = &mut self.seats[i];
                 if let Err(e) = s
@@ -1055,11 +1245,7 @@ impl Players for MultiProcess {
                     .send_copy(wire::obs_msg(&asks[k].1, seq))
                     .map(|_| s.obs_ready.notify())
                 {
-                    let why = format!("observation not sent after the restart: {e:?}");
-                    return asks
-                        .iter()
-                        .map(|_| Err(PlayerFault::Lost(why.clone())))
-                        .collect();
+                    return lost(format!("observation not sent after the restart: {e:?}"));
                 }
             }
             restarted = true;
@@ -1067,14 +1253,26 @@ impl Players for MultiProcess {
         };
         let all_in_time = !restarted;
         let turn = sent.elapsed();
+        for (i, noticed) in recovering {
+            if self.seats[i].answer.is_some() {
+                self.stats.recovery.record(noticed.elapsed());
+            }
+        }
         let mut slowest = 0u64;
         let mut all_in = true;
+        let mut hung = Vec::new();
         let mut out = Vec::with_capacity(idx.len());
         for &i in &idx {
             let s = &mut self.seats[i];
-            let answer = match s.answer.take() {
-                Some(m) => match wire::answer(&m) {
+            let answer = match (s.answer.take(), s.refused.take()) {
+                (_, Some(why)) => {
+                    all_in = false;
+                    s.missed_in_row = 0;
+                    Err(PlayerFault::Refused(why))
+                }
+                (Some(m), None) => match wire::answer(&m) {
                     Ok(a) => {
+                        s.missed_in_row = 0;
                         slowest = slowest.max(a.decision_ns);
                         s.timing.record(Duration::from_nanos(a.decision_ns.max(1)));
                         Ok(Proposal {
@@ -1084,9 +1282,10 @@ impl Players for MultiProcess {
                             delay_high: a.delay_high,
                         })
                     }
-                    Err(e) => Err(PlayerFault::Lost(format!("sent a bad answer: {e}"))),
+                    // `drain` keeps readable answers only.
+                    Err(_) => Err(PlayerFault::Refused(Rejection::Malformed)),
                 },
-                None => {
+                (None, None) => {
                     all_in = false;
                     let p = &mut self.procs[s.proc];
                     if let Some(st) = p.poll() {
@@ -1096,12 +1295,34 @@ impl Players for MultiProcess {
                     } else if let Err(e) = &waited {
                         Err(PlayerFault::Lost(format!("wait failed: {e}")))
                     } else {
-                        tracing::warn!(role = s.role.name(), seq, "missed the deadline");
+                        s.missed_in_row += 1;
+                        tracing::warn!(
+                            role = s.role.name(),
+                            seq,
+                            in_a_row = s.missed_in_row,
+                            "missed the deadline"
+                        );
+                        if self.restart.max_missed > 0 && s.missed_in_row >= self.restart.max_missed
+                        {
+                            hung.push(i);
+                        }
                         Err(PlayerFault::Missed)
                     }
                 }
             };
             out.push(answer);
+        }
+        // A hung agent stays put this tick, as any late one; its process is
+        // killed and restarted before the next tick asks it again.
+        for i in hung {
+            self.seats[i].crashes += 1;
+            let why = format!(
+                "missed {} deadlines in a row (--max-missed)",
+                self.seats[i].missed_in_row
+            );
+            if let Err(e) = self.restart(i, &why, EventKind::HangRestart, None) {
+                return lost(e);
+            }
         }
         if all_in && all_in_time {
             self.stats.turn.record(turn);
@@ -1212,6 +1433,14 @@ impl Host for MultiProcess {
             .collect()
     }
 
+    fn take_events(&mut self) -> Vec<EventRecord> {
+        std::mem::take(&mut self.events)
+    }
+
+    fn world_restarts(&self) -> u32 {
+        self.world_restarts
+    }
+
     fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
         let mut st = GameState {
             protocol: shm::PROTOCOL,
@@ -1234,15 +1463,8 @@ impl Host for MultiProcess {
             st.present |= 1 << r;
             st.cells[r] = [a.position.x, a.position.y];
         }
-        // The world is off the turn's critical path: a failed commit is
-        // logged, never fatal to the game.
-        if let Err(e) = self.commit.send_copy(st) {
-            tracing::warn!(error = ?e, "commit not sent to the world");
-        } else {
-            let _ = self
-                .world
-                .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
-        }
+        self.send_commit(st);
+        self.last_commit = Some(st);
         self.status.lock().expect("status lock").tick = tick.tick;
         Ok(())
     }
@@ -1343,26 +1565,31 @@ fn serve(
     let reply = match line.trim() {
         "status" => serde_json::to_string(&*status.lock().expect("status lock"))
             .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}")),
-        r if r.starts_with("restart ") => {
-            let role = r["restart ".len()..].trim();
+        r if r.starts_with("restart ") || r.starts_with("replace ") => {
+            let (verb, rest) = r.split_once(' ').unwrap_or((r, ""));
+            let (role, cmd) = rest.split_once('\t').unwrap_or((rest, ""));
+            let (role, cmd) = (role.trim(), cmd.trim());
             let known = status
                 .lock()
                 .expect("status lock")
                 .processes
                 .iter()
                 .any(|p| p.role == role && p.role != "world" && p.role != "supervisor");
-            if known {
+            if !known {
+                serde_json::json!({"error": format!("no agent `{role}` in this game")}).to_string()
+            } else if verb == "replace" && cmd.is_empty() {
+                serde_json::json!({"error": "replace needs a command line (--cmd)"}).to_string()
+            } else {
                 requests
                     .lock()
                     .expect("requests")
-                    .push(format!("restart {role}"));
-                serde_json::json!({"ok": true, "restart": role, "at": "next tick"}).to_string()
-            } else {
-                serde_json::json!({"error": format!("no agent `{role}` in this game")}).to_string()
+                    .push(format!("{verb} {role}\t{cmd}"));
+                serde_json::json!({"ok": true, verb: role, "cmd": cmd, "at": "next tick"})
+                    .to_string()
             }
         }
         other => serde_json::json!({
-            "error": format!("`{other}` is not available yet (only `status` and `restart ROLE`)")
+            "error": format!("`{other}`: expected `status`, `restart ROLE` or `replace ROLE\tCMD`")
         })
         .to_string(),
     };

@@ -47,6 +47,11 @@ pub enum PlayerFault {
     /// miss is counted (`missed_deadlines`).
     #[error("missed its decision deadline")]
     Missed,
+    /// The answer came but cannot stand (unreadable, for another tick, or
+    /// implausible): the agent stays, the answer is counted in
+    /// `rejected_moves` (issue 7: a hostile agent cannot hurt the game).
+    #[error("sent an answer that was refused ({0:?})")]
+    Refused(Rejection),
     /// The player is gone and cannot be asked again; the game cannot go on.
     #[error("is lost: {0}")]
     Lost(String),
@@ -105,6 +110,26 @@ pub enum Rejection {
     NotAdjacent,
     /// Off the grid, no-go, or an obstacle.
     NotEnterable,
+    /// The answer could not be read (bad kind, step code or protocol).
+    Malformed,
+    /// The answer was for another tick than the one asked.
+    WrongTick,
+    /// More violations claimed than obstacles in the 9 x 9 around the
+    /// agent (`SPEC §6.6`: only those can be violated).
+    ImplausibleViolations,
+}
+
+impl Rejection {
+    /// In words, for pictures and messages.
+    pub const fn describe(self) -> &'static str {
+        match self {
+            Rejection::NotAdjacent => "not adjacent",
+            Rejection::NotEnterable => "not enterable",
+            Rejection::Malformed => "malformed answer",
+            Rejection::WrongTick => "answer for another tick",
+            Rejection::ImplausibleViolations => "more violations than obstacles near",
+        }
+    }
 }
 
 /// Checks a raw proposed target: exactly one Moore step from `from` onto
@@ -116,6 +141,19 @@ pub fn validate(view: TerrainView<'_>, from: Cell, target: Cell) -> Result<Move,
     } else {
         Err(Rejection::NotEnterable)
     }
+}
+
+/// Obstacles in the 9 x 9 around `c` (`SPEC §6.6`): the most violations
+/// one move can make.
+pub fn obstacles_near(view: TerrainView<'_>, c: Cell) -> u32 {
+    let r = peg_agent::window::PERCEPT_RADIUS;
+    let mut n = 0;
+    for dy in -r..=r {
+        for dx in -r..=r {
+            n += u32::from(view.obstacle(Cell::new(c.x + dx, c.y + dy)).is_some());
+        }
+    }
+    n
 }
 
 /// Ticks a step onto `target` takes (`SPEC §6.6`): 2 into slow-go, 1 into
@@ -138,6 +176,9 @@ pub enum Action {
     Missed,
     /// It decided and had no legal move: it stays (single games end `stuck`).
     NoMove { kind: StepKind },
+    /// Its answer was refused before it named a move
+    /// ([`PlayerFault::Refused`]): it stays.
+    Refused { reason: Rejection },
     /// Its proposal was refused: it stays.
     Rejected {
         kind: StepKind,
@@ -215,10 +256,11 @@ pub struct Capture {
 /// Why the referee could not go on.
 #[derive(Debug, thiserror::Error)]
 pub enum RefereeError {
+    /// The fault is in the message, not a source: error chains would
+    /// print it twice.
     #[error("the {role} {fault}")]
     Player {
         role: &'static str,
-        #[source]
         fault: PlayerFault,
     },
     #[error("the game is over ({0}); no more ticks")]
@@ -465,7 +507,19 @@ impl<'t> Referee<'t> {
             };
             let t = &mut seat.tally;
             let from = t.position;
+            let answer = answer.and_then(|p| {
+                if p.violations > obstacles_near(self.view, from) {
+                    Err(PlayerFault::Refused(Rejection::ImplausibleViolations))
+                } else {
+                    Ok(p)
+                }
+            });
             let action = match answer {
+                Err(PlayerFault::Refused(reason)) => {
+                    t.rejected_moves += 1;
+                    tracing::debug!(role = t.role.name(), %from, ?reason, "answer refused");
+                    Action::Refused { reason }
+                }
                 Err(_) => {
                     t.missed_deadlines += 1;
                     Action::Missed

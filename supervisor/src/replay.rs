@@ -4,7 +4,7 @@
 //! [`picture`] turns it into the neutral input of the replay pictures.
 
 use crate::game::{self, GameOptions, Replay};
-use crate::result::{EndRecord, REPLAY_FORMAT, ReplayHeader, TickRecord};
+use crate::result::{EndRecord, EventRecord, REPLAY_FORMAT, ReplayHeader, TickRecord};
 use peg_viz::replay::{Event, EventKind, GameTrack, ReplayPicture};
 use peg_viz::{Marker, MarkerKind};
 use peg_world::scenario::{AgentRole, Origin};
@@ -38,6 +38,7 @@ pub fn parse(text: &str, file: &str) -> Result<Replay, ReplayError> {
     };
     let mut header: Option<ReplayHeader> = None;
     let mut ticks: Vec<TickRecord> = Vec::new();
+    let mut events: Vec<EventRecord> = Vec::new();
     let mut end: Option<EndRecord> = None;
     let mut last_line = 0;
     for (i, raw) in text.lines().enumerate() {
@@ -83,6 +84,18 @@ pub fn parse(text: &str, file: &str) -> Result<Replay, ReplayError> {
                 }
                 ticks.push(t);
             }
+            (true, "event") => {
+                let e: EventRecord = serde_json::from_value(v)
+                    .map_err(|e| err(n, format!("bad event line: {e}")))?;
+                let next = ticks.len() as u32 + 1;
+                if e.tick != next {
+                    return Err(err(
+                        n,
+                        format!("an event of tick {} before the line of tick {next}", e.tick),
+                    ));
+                }
+                events.push(e);
+            }
             (true, "end") => {
                 end = Some(
                     serde_json::from_value(v).map_err(|e| err(n, format!("bad end line: {e}")))?,
@@ -91,7 +104,7 @@ pub fn parse(text: &str, file: &str) -> Result<Replay, ReplayError> {
             (true, other) => {
                 return Err(err(
                     n,
-                    format!("unknown line type `{other}` (header, tick or end)"),
+                    format!("unknown line type `{other}` (header, tick, event or end)"),
                 ));
             }
         }
@@ -119,7 +132,12 @@ pub fn parse(text: &str, file: &str) -> Result<Replay, ReplayError> {
             ),
         ));
     }
-    Ok(Replay { header, ticks, end })
+    Ok(Replay {
+        header,
+        ticks,
+        events,
+        end,
+    })
 }
 
 /// Reads and parses a replay file.
@@ -200,6 +218,27 @@ pub fn check(replay: &Replay, label: &str) -> Result<Verdict, CheckError> {
                 }
             }
         }
+    }
+    // Crash and `peg ctl` restarts continue from the agent's state and
+    // change nothing; a hang's missed ticks and another program's moves
+    // are not in the scenario, so such games cannot be played again.
+    if let Some(e) = replay.events.iter().find(|e| {
+        matches!(
+            e.event,
+            crate::result::EventKind::Replace | crate::result::EventKind::HangRestart
+        )
+    }) {
+        return Err(CheckError::Cannot(format!(
+            "at tick {} the {} was {} (`{}`); only games whose agents all played \
+             as the scenario says can be played again",
+            e.tick,
+            e.role,
+            match e.event {
+                crate::result::EventKind::Replace => "replaced",
+                _ => "restarted after a hang",
+            },
+            e.cmd
+        )));
     }
     let terrain = peg_world::build_terrain(&s, label)?;
     let digest = terrain.view().digest();

@@ -120,6 +120,66 @@ pub struct GameResult {
     pub capture: Option<CaptureRecord>,
     /// See [`crate::referee::Referee::trajectory_hash`].
     pub trajectory_hash: String,
+    /// Restarts and replacements of processes, in order (multi-process
+    /// only; absent when there were none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventRecord>,
+    /// Times the world process was restarted (absent when none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub world_restarts: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
+}
+
+/// What the supervisor did to a process during a game (issue 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    /// The agent process died and was restarted from its state.
+    CrashRestart,
+    /// The agent missed `--max-missed` deadlines in a row: killed and restarted.
+    HangRestart,
+    /// `peg ctl restart ROLE`.
+    CtlRestart,
+    /// `peg ctl replace ROLE --cmd ...`: another program took the seat,
+    /// continuing from the replaced agent's state.
+    Replace,
+    /// The world process died and was restarted.
+    WorldRestart,
+}
+
+/// One process event: in the result's `events` and as an `event` line of
+/// the replay, before the line of the tick it happened in.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EventRecord {
+    /// Always `"event"`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The tick being played when it happened (its moves came from the
+    /// new process).
+    pub tick: u32,
+    /// The agent's role, or `"world"`.
+    pub role: String,
+    pub event: EventKind,
+    /// The command line of the process that runs now.
+    pub cmd: String,
+    /// Why, in words.
+    pub detail: String,
+}
+
+impl EventRecord {
+    pub fn new(tick: u32, role: &str, event: EventKind, cmd: &str, detail: &str) -> EventRecord {
+        EventRecord {
+            kind: "event".into(),
+            tick,
+            role: role.into(),
+            event,
+            cmd: cmd.into(),
+            detail: detail.into(),
+        }
+    }
 }
 
 /// Version of the replay format (`docs/replay.md`).
@@ -157,7 +217,9 @@ pub struct ReplayHeader {
 /// A proposal the referee refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RejectedRecord {
-    pub target: Cell,
+    /// The cell proposed; `null` when the answer was refused before it
+    /// named one (malformed, wrong tick, implausible violations).
+    pub target: Option<Cell>,
     pub reason: Rejection,
 }
 
@@ -192,10 +254,14 @@ pub enum KindRecord {
     Fuzzy,
     Backtrack,
     Unwet,
+    /// A step along a planned path (`--policy dstar`).
+    Planned,
     /// No decision: paying the ticks of the last move (`SPEC §6.6`).
     Pause,
     /// No decision: the player missed its deadline.
     Missed,
+    /// The answer was refused unread (see `rejected.reason`).
+    Refused,
 }
 
 impl From<StepKind> for KindRecord {
@@ -205,6 +271,7 @@ impl From<StepKind> for KindRecord {
             StepKind::Fuzzy => KindRecord::Fuzzy,
             StepKind::Backtrack => KindRecord::Backtrack,
             StepKind::Unwet => KindRecord::Unwet,
+            StepKind::Planned => KindRecord::Planned,
         }
     }
 }
@@ -256,6 +323,17 @@ impl TickRecord {
             let (mv, kind, viol, rej, none, pause) = match a.action {
                 Action::Pause => (None, KindRecord::Pause, 0, None, false, 0),
                 Action::Missed => (None, KindRecord::Missed, 0, None, false, 0),
+                Action::Refused { reason } => (
+                    None,
+                    KindRecord::Refused,
+                    0,
+                    Some(RejectedRecord {
+                        target: None,
+                        reason,
+                    }),
+                    false,
+                    0,
+                ),
                 Action::NoMove { kind } => (None, kind.into(), 0, None, true, 0),
                 Action::Rejected {
                     kind,
@@ -265,7 +343,10 @@ impl TickRecord {
                     None,
                     kind.into(),
                     0,
-                    Some(RejectedRecord { target, reason }),
+                    Some(RejectedRecord {
+                        target: Some(target),
+                        reason,
+                    }),
                     false,
                     0,
                 ),

@@ -3,7 +3,8 @@
 
 use peg_agent::{Intel, Observation, StepKind};
 use peg_supervisor::referee::{
-    Action, HASH_PREFIX, PlayerFault, Players, Proposal, Referee, Rejection, validate,
+    Action, HASH_PREFIX, PlayerFault, Players, Proposal, Referee, Rejection, obstacles_near,
+    validate,
 };
 use peg_supervisor::{GameOptions, Outcome};
 use peg_world::scenario::{AgentRole, GameAgent, Intel as IntelPeriods, Mode};
@@ -31,6 +32,7 @@ fn agent(role: AgentRole, start: Cell, destination: Option<Cell>) -> GameAgent {
         camouflage: Level::High,
         start,
         destination,
+        policy: Default::default(),
     }
 }
 
@@ -46,7 +48,7 @@ impl<F: FnMut(AgentRole, &Observation) -> Option<Cell>> Players for Script<F> {
         Ok(Proposal {
             target: (self.f)(role, obs),
             kind: StepKind::Greedy,
-            violations: 1,
+            violations: 0,
             delay_high: false,
         })
     }
@@ -252,8 +254,53 @@ fn single_games_see_no_opponent() {
     assert!(t.reached);
     assert_eq!(t.path_length, 7);
     assert!((t.euclidean_length - 7.0 * std::f64::consts::SQRT_2).abs() < 1e-12);
-    assert_eq!(t.violations, 7);
+    assert_eq!(t.violations, 0);
     assert!(r.step(&mut s).is_err(), "no tick after the end");
+}
+
+/// Claimed violations count with an accepted move, and a claim above the
+/// obstacles of the 9 x 9 around the agent (`SPEC §6.6`) is refused.
+#[test]
+fn violations_count_with_the_move_and_cannot_exceed_the_obstacles_near() {
+    // Three obstacles within 4 cells of (5, 5), one far away.
+    let blocked = [
+        Cell::new(2, 2),
+        Cell::new(8, 8),
+        Cell::new(5, 9),
+        Cell::new(0, 0),
+    ];
+    let t = terrain(12, 12, &[], &blocked);
+    assert_eq!(obstacles_near(t.view(), Cell::new(5, 5)), 3);
+    let rover = agent(AgentRole::Rover, Cell::new(5, 5), Some(Cell::new(11, 5)));
+    let mut r = Referee::with_agents(Mode::Single, 100, PERIODS, &[rover], t.view());
+    struct Claim(u32);
+    impl Players for Claim {
+        fn decide(&mut self, _: AgentRole, o: &Observation) -> Result<Proposal, PlayerFault> {
+            Ok(Proposal {
+                target: Some(o.position.step(Move::E)),
+                kind: StepKind::Greedy,
+                violations: self.0,
+                delay_high: false,
+            })
+        }
+    }
+    let tick = r.step(&mut Claim(3)).unwrap();
+    assert!(matches!(
+        tick.agent(AgentRole::Rover).unwrap().action,
+        Action::Moved { violations: 3, .. }
+    ));
+    let near = obstacles_near(t.view(), Cell::new(6, 5));
+    let tick = r.step(&mut Claim(near + 1)).unwrap();
+    let a = tick.agent(AgentRole::Rover).unwrap();
+    assert_eq!(
+        a.action,
+        Action::Refused {
+            reason: Rejection::ImplausibleViolations
+        }
+    );
+    assert_eq!(a.position, Cell::new(6, 5), "a refused answer stays put");
+    let t = r.tallies().next().unwrap();
+    assert_eq!((t.violations, t.rejected_moves, t.path_length), (3, 1, 1));
 }
 
 #[test]

@@ -3,8 +3,10 @@
 //! End-to-end tests that run the real `peg` binaries as a user would. The
 //! library part only finds those binaries; the tests live in `tests/`.
 
+use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 /// The path of a workspace binary (`peg`, later `peg-world`, `peg-agent`),
 /// built beside this test executable by `cargo test --workspace` or
@@ -51,4 +53,112 @@ pub fn assert_clean(game: &str) {
         .expect("a valid game id")
         .leftovers();
     assert!(left.is_empty(), "game {game} left {left:?}");
+}
+
+/// The JSON a successful command printed; panics with its stderr otherwise.
+pub fn json(o: &Output, what: &str) -> Value {
+    assert!(o.status.success(), "{what}: {}", stderr(o));
+    serde_json::from_slice(&o.stdout).expect("JSON result")
+}
+
+/// `peg ctl --game ID status --json`, or `None` before the game answers.
+pub fn status(id: &str) -> Option<Value> {
+    let o = Command::new(bin("peg"))
+        .args(["ctl", "--game", id, "status", "--json"])
+        .output()
+        .ok()?;
+    o.status
+        .success()
+        .then(|| serde_json::from_slice(&o.stdout).ok())
+        .flatten()
+}
+
+/// The pid `peg ctl status` shows for `role` (`world`, `evader`, ...).
+pub fn pid_of(status: &Value, role: &str) -> u32 {
+    status["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["role"] == role)
+        .unwrap_or_else(|| panic!("no {role} in {status}"))["pid"]
+        .as_u64()
+        .expect("pid") as u32
+}
+
+/// Sends `signal` (e.g. `-KILL`, `-STOP`) to `pid` with kill(1).
+pub fn signal(pid: u32, signal: &str) {
+    let ok = Command::new("kill")
+        .args([signal, &pid.to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(ok.success(), "kill {signal} {pid}");
+}
+
+/// Whether process `pid` still exists (zombies included).
+pub fn alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// A game run with `peg run --json --game ID ARGS` in a fresh folder,
+/// acted on with `act(id, status)` once it passed tick `at`. Returns the
+/// result, every pid the game's status showed (to check none is left)
+/// and the folder.
+pub fn live_game(
+    id: &str,
+    args: &[&str],
+    at: u64,
+    act: impl FnOnce(&str, &Value),
+) -> (Value, Vec<u32>, tempfile::TempDir) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    // Files, not pipes: nobody reads a pipe while the game runs, and a
+    // chatty stderr would fill it and stall the game.
+    let (out_path, err_path) = (dir.path().join("stdout"), dir.path().join("stderr"));
+    let file = |p: &Path| Stdio::from(std::fs::File::create(p).expect("output file"));
+    let mut child = Command::new(bin("peg"))
+        .args(["run", "--json", "--game", id])
+        .args(args)
+        .current_dir(dir.path())
+        .stdout(file(&out_path))
+        .stderr(file(&err_path))
+        .spawn()
+        .expect("peg starts");
+    let until = Instant::now() + Duration::from_secs(60);
+    let mut pids = Vec::new();
+    loop {
+        assert!(Instant::now() < until, "game {id} never reached tick {at}");
+        if let Some(s) = status(id)
+            && s["tick"].as_u64().unwrap_or(0) >= at
+        {
+            act(id, &s);
+            collect_pids(&s, &mut pids);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Processes started after the act (restarts) show up in later statuses.
+    let status = loop {
+        if let Some(s) = status(id) {
+            collect_pids(&s, &mut pids);
+        }
+        if let Some(st) = child.try_wait().expect("wait") {
+            break st;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let out = Output {
+        status,
+        stdout: std::fs::read(&out_path).expect("stdout file"),
+        stderr: std::fs::read(&err_path).expect("stderr file"),
+    };
+    (json(&out, id), pids, dir)
+}
+
+fn collect_pids(s: &Value, pids: &mut Vec<u32>) {
+    for p in s["processes"].as_array().into_iter().flatten() {
+        if let Some(pid) = p["pid"].as_u64()
+            && !pids.contains(&(pid as u32))
+        {
+            pids.push(pid as u32);
+        }
+    }
 }

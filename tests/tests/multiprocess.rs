@@ -385,6 +385,9 @@ fn a_late_agent_stays_put_and_is_counted() {
             &slow,
             "--deadline-ms",
             "10",
+            // Late, not hung: never restarted for it.
+            "--max-missed",
+            "0",
         ],
         dir.path(),
     );
@@ -393,5 +396,6 @@ fn a_late_agent_stays_put_and_is_counted() {
     // Each of its answers takes 500 ms against a 10 ms deadline.
     assert!(p["missed_deadlines"].as_u64().unwrap() > 0, "{p}");
     assert_eq!(p["path_length"], 0, "a late agent never moves: {p}");
+    assert_eq!(p["restarts"], 0, "{p}");
     assert_clean(&game);
 }

@@ -160,3 +160,54 @@ fn layouts() {
         drop(host);
     }
 }
+
+/// Issue 7's recovery benchmark: the evader process exits (test hook
+/// `--crash-at-tick`) right after deciding, before answering; the time from
+/// the supervisor noticing the death (within `processes::DEATH_POLL`) to
+/// the restarted process's answer in, over games of several seeds with the
+/// crash at several ticks. Goal: death to answer under 50 ms.
+#[test]
+#[ignore = "benchmark: run with --ignored --nocapture, in release"]
+fn restart_recovery() {
+    let agent = bin("peg-agent").display().to_string();
+    let mut all = peg_supervisor::game::Timing::default();
+    let mut n = 0;
+    for seed in 1..=5u64 {
+        for tick in [5u32, 60, 150] {
+            let mut s = Scenario::preset("default").unwrap();
+            s.seed = seed;
+            let terrain = build_terrain(&s, "default").unwrap();
+            let game = format!("bench-recovery-{}-{seed}-{tick}", std::process::id());
+            let mut l = launch(&game);
+            l.commands.evader = vec![agent.clone(), "--crash-at-tick".into(), tick.to_string()];
+            let opts = GameOptions {
+                game: game.clone(),
+                ..GameOptions::default()
+            };
+            let (report, stats) = play_multi(&s, &terrain, "default", &opts, &l).unwrap();
+            if report.result.ticks <= tick {
+                continue; // the game ended before the crash
+            }
+            assert_eq!(
+                report
+                    .result
+                    .agents
+                    .get(peg_world::scenario::AgentRole::Evader)
+                    .unwrap()
+                    .restarts,
+                1
+            );
+            all.add(&stats.recovery);
+            n += 1;
+        }
+    }
+    let r = all.summary();
+    println!(
+        "restart recovery over {n} crashes (death noticed within {:?}, then to the answer): \
+         p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal < 50 ms)",
+        peg_supervisor::processes::DEATH_POLL,
+        r.p50 / 1e3,
+        r.p90 / 1e3,
+        r.max / 1e3
+    );
+}

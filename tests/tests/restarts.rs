@@ -5,22 +5,12 @@
 //! counts it; an agent that keeps dying ends the game with a clear error.
 //! Every game leaves nothing in `/dev/shm`.
 
-use peg_tests::{assert_clean, bin, peg};
+use peg_tests::{alive, assert_clean, bin, json, peg, pid_of, signal};
 use serde_json::Value;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 
 fn game_id(name: &str) -> String {
     format!("r{}-{name}", std::process::id())
-}
-
-fn json(o: &Output, what: &str) -> Value {
-    assert!(
-        o.status.success(),
-        "{what}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).expect("JSON result")
 }
 
 /// The result without times and restart counts (what must equal the twin's).
@@ -30,6 +20,7 @@ fn comparable(mut v: Value) -> Value {
         a.remove("decision_us");
         a.remove("restarts");
     }
+    v.as_object_mut().unwrap().remove("events");
     v
 }
 
@@ -105,64 +96,64 @@ fn a_crashed_evader_is_restarted_and_the_game_is_unchanged() {
     }
 }
 
+/// Kills the evader, then the pursuer, at ticks drawn per seed, in
+/// `pe-learn` games over several seeds: every game equals its
+/// uninterrupted twin, result and saved value files byte for byte.
 #[test]
 fn crashed_learners_save_the_same_values() {
-    let dir = tempfile::tempdir().unwrap();
-    let (va, vb) = (dir.path().join("a"), dir.path().join("b"));
-    let (twin_id, id) = (game_id("learn-twin"), game_id("learn-crash"));
-    let twin = json(
-        &peg(
-            &[
-                "run",
-                "--mode",
-                "pe-learn",
-                "--json",
-                "--game",
-                &twin_id,
-                "--values",
-                va.to_str().unwrap(),
-            ],
-            dir.path(),
-        ),
-        "twin",
-    );
-    let ticks = crash_ticks(3);
-    let (e, p) = (
-        agent_cmd(&format!("--crash-at-tick {}", ticks[0].min(100))),
-        agent_cmd(&format!("--crash-at-tick {}", ticks[2].min(100))),
-    );
-    let crashed = json(
-        &peg(
-            &[
-                "run",
-                "--mode",
-                "pe-learn",
-                "--json",
-                "--game",
-                &id,
-                "--values",
-                vb.to_str().unwrap(),
-                "--evader-cmd",
-                &e,
-                "--pursuer-cmd",
-                &p,
-            ],
-            dir.path(),
-        ),
-        "crashed",
-    );
-    assert_eq!(restarts(&crashed, "evader"), 1);
-    assert_eq!(restarts(&crashed, "pursuer"), 1);
-    assert_eq!(comparable(crashed), comparable(twin));
-    for f in ["evader.values", "pursuer.values"] {
-        assert_eq!(
-            std::fs::read(va.join(f)).unwrap(),
-            std::fs::read(vb.join(f)).unwrap(),
-            "{f}"
+    let ticks = crash_ticks(12);
+    for (k, seed) in ["1", "2", "3", "4", "5", "6"].into_iter().enumerate() {
+        let dir = tempfile::tempdir().unwrap();
+        let (va, vb) = (dir.path().join("a"), dir.path().join("b"));
+        let (twin_id, id) = (
+            game_id(&format!("learn-twin-{seed}")),
+            game_id(&format!("learn-crash-{seed}")),
         );
+        let run = |id: &str, values: &std::path::Path, extra: &[&str]| {
+            let mut args = vec![
+                "run",
+                "--mode",
+                "pe-learn",
+                "--seed",
+                seed,
+                "--json",
+                "--game",
+                id,
+                "--values",
+                values.to_str().unwrap(),
+            ];
+            args.extend_from_slice(extra);
+            json(&peg(&args, dir.path()), id)
+        };
+        let twin = run(&twin_id, &va, &[]);
+        let last = twin["ticks"].as_u64().unwrap() as u32;
+        // The evader first, the pursuer later, both before the end.
+        let te = 1 + ticks[2 * k] % (last / 2).max(1);
+        let tp = te + 1 + ticks[2 * k + 1] % (last - te).saturating_sub(2).max(1);
+        let (e, p) = (
+            agent_cmd(&format!("--crash-at-tick {te}")),
+            agent_cmd(&format!("--crash-at-tick {tp}")),
+        );
+        let crashed = run(&id, &vb, &["--evader-cmd", &e, "--pursuer-cmd", &p]);
+        let what = format!("seed {seed}, evader killed at {te}, pursuer at {tp}");
+        assert_eq!(restarts(&crashed, "evader"), 1, "{what}");
+        assert_eq!(restarts(&crashed, "pursuer"), 1, "{what}");
+        assert_eq!(
+            crashed["events"].as_array().map(Vec::len),
+            Some(2),
+            "{what}"
+        );
+        assert_eq!(comparable(crashed), comparable(twin), "{what}");
+        for f in ["evader.values", "pursuer.values"] {
+            assert_eq!(
+                std::fs::read(va.join(f)).unwrap(),
+                std::fs::read(vb.join(f)).unwrap(),
+                "{what}: {f}"
+            );
+        }
+        assert_clean(&twin_id);
+        assert_clean(&id);
     }
-    assert_clean(&twin_id);
-    assert_clean(&id);
 }
 
 #[test]
@@ -191,52 +182,14 @@ fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
     assert_clean(&id);
 }
 
-/// `peg ctl --game ID status --json`, or `None` before the game answers.
-fn status(id: &str) -> Option<Value> {
-    let o = Command::new(bin("peg"))
-        .args(["ctl", "--game", id, "status", "--json"])
-        .output()
-        .ok()?;
-    o.status
-        .success()
-        .then(|| serde_json::from_slice(&o.stdout).ok())
-        .flatten()
-}
-
 /// Starts a slowed game, waits until it passed tick 10, acts on it with
-/// `act(id, status)`, and returns its result.
+/// `act(id, status)`, and returns its result; none of its processes is
+/// left running.
 fn live_game(name: &str, act: impl FnOnce(&str, &Value)) -> Value {
-    let dir = tempfile::tempdir().unwrap();
     let id = game_id(name);
-    let child = Command::new(bin("peg"))
-        .args([
-            "run",
-            "--mode",
-            "pe",
-            "--json",
-            "--turn-delay-ms",
-            "5",
-            "--game",
-            &id,
-        ])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let until = Instant::now() + Duration::from_secs(60);
-    loop {
-        assert!(Instant::now() < until, "game {id} never reached tick 10");
-        if let Some(s) = status(&id)
-            && s["tick"].as_u64().unwrap_or(0) >= 10
-        {
-            act(&id, &s);
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let out = child.wait_with_output().unwrap();
-    let v = json(&out, name);
+    let (v, pids, _dir) =
+        peg_tests::live_game(&id, &["--mode", "pe", "--turn-delay-ms", "5"], 10, act);
+    assert!(pids.iter().all(|&p| !alive(p)), "{name}: a process is left");
     assert_clean(&id);
     v
 }
@@ -257,21 +210,7 @@ fn twin() -> Value {
 
 #[test]
 fn a_sigkilled_evader_is_restarted_and_the_game_is_unchanged() {
-    let v = live_game("sigkill", |_, s| {
-        let pid = s["processes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|p| p["role"] == "evader")
-            .unwrap()["pid"]
-            .as_u64()
-            .unwrap();
-        let ok = Command::new("kill")
-            .args(["-KILL", &pid.to_string()])
-            .status()
-            .unwrap();
-        assert!(ok.success());
-    });
+    let v = live_game("sigkill", |_, s| signal(pid_of(s, "evader"), "-KILL"));
     assert_eq!(restarts(&v, "evader"), 1);
     assert_eq!(comparable(v), comparable(twin()));
 }
@@ -288,4 +227,186 @@ fn peg_ctl_restart_restarts_at_a_tick_boundary() {
     assert_eq!(restarts(&v, "pursuer"), 1);
     assert_eq!(restarts(&v, "evader"), 0);
     assert_eq!(comparable(v), comparable(twin()));
+}
+
+#[test]
+fn a_stopped_agent_misses_its_deadlines_and_is_restarted() {
+    let id = game_id("sigstop");
+    let (v, pids, _dir) = peg_tests::live_game(
+        &id,
+        &[
+            "--mode",
+            "pe",
+            "--turn-delay-ms",
+            "2",
+            "--deadline-ms",
+            "100",
+            "--max-missed",
+            "3",
+        ],
+        10,
+        |_, s| signal(pid_of(s, "evader"), "-STOP"),
+    );
+    let e = &v["agents"]["evader"];
+    assert_eq!(e["missed_deadlines"], 3, "{v}");
+    assert_eq!(e["restarts"], 1, "{v}");
+    let events = v["events"].as_array().expect("events");
+    assert_eq!(events.len(), 1, "{v}");
+    assert_eq!(events[0]["event"], "hang_restart");
+    assert_eq!(events[0]["role"], "evader");
+    assert!(["reached", "captured", "timeout"].contains(&v["outcome"].as_str().unwrap()));
+    assert!(pids.iter().all(|&p| !alive(p)), "a process is left");
+    assert_clean(&id);
+}
+
+#[test]
+fn a_killed_world_is_restarted_and_the_game_is_unchanged() {
+    let id = game_id("world-kill");
+    let (v, pids, _dir) = peg_tests::live_game(
+        &id,
+        &["--mode", "pe", "--turn-delay-ms", "5"],
+        10,
+        |_, s| signal(pid_of(s, "world"), "-KILL"),
+    );
+    assert_eq!(v["world_restarts"], 1, "{v}");
+    assert_eq!(v["events"][0]["event"], "world_restart", "{v}");
+    let mut c = comparable(v);
+    c.as_object_mut().unwrap().remove("world_restarts");
+    assert_eq!(c, comparable(twin()));
+    assert!(pids.iter().all(|&p| !alive(p)), "a process is left");
+    assert_clean(&id);
+}
+
+#[test]
+fn a_hostile_agent_is_refused_move_by_move_and_the_game_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let id = game_id("hostile");
+    let hostile = bin("peg-hostile-agent").display().to_string();
+    let o = peg(
+        &[
+            "run",
+            "--mode",
+            "pe",
+            "--json",
+            "--game",
+            &id,
+            "--out",
+            "out",
+            "--pursuer-cmd",
+            &hostile,
+        ],
+        dir.path(),
+    );
+    let v = json(&o, "hostile");
+    let p = &v["agents"]["pursuer"];
+    assert_eq!(p["path_length"], 0, "{v}");
+    assert_eq!(p["missed_deadlines"], 0, "{v}");
+    assert_eq!(p["restarts"], 0, "{v}");
+    // Every decision of the pursuer was refused: its replay shows each one.
+    let replay = std::fs::read_to_string(dir.path().join("out/replay.jsonl")).unwrap();
+    let mut decided = 0;
+    let mut reasons = std::collections::BTreeSet::new();
+    for line in replay.lines() {
+        let t: Value = serde_json::from_str(line).unwrap();
+        if t["type"] != "tick" || t["kinds"]["pursuer"] == "pause" {
+            continue;
+        }
+        decided += 1;
+        let r = &t["rejected"]["pursuer"];
+        assert!(r.is_object(), "tick {} not refused: {t}", t["tick"]);
+        reasons.insert(r["reason"].as_str().unwrap().to_string());
+    }
+    assert!(decided > 20, "{decided} decisions");
+    assert_eq!(p["rejected_moves"], decided, "{v}");
+    for r in [
+        "not_adjacent",
+        "wrong_tick",
+        "malformed",
+        "implausible_violations",
+    ] {
+        assert!(reasons.contains(r), "no {r} among {reasons:?}");
+    }
+    // The evader played on and the game ended normally.
+    assert!(
+        ["reached", "timeout"].contains(&v["outcome"].as_str().unwrap()),
+        "{v}"
+    );
+    assert_clean(&id);
+}
+
+#[test]
+fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
+    let id = game_id("replace");
+    let (v, pids, dir) = peg_tests::live_game(
+        &id,
+        &["--mode", "pe", "--turn-delay-ms", "5", "--out", "out"],
+        10,
+        |id, _| {
+            let o = Command::new(bin("peg"))
+                .args([
+                    "ctl",
+                    "--game",
+                    id,
+                    "replace",
+                    "pursuer",
+                    "--cmd",
+                    "peg-agent --policy greedy",
+                ])
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        },
+    );
+    let events = v["events"].as_array().expect("events");
+    assert_eq!(events.len(), 1, "{v}");
+    let e = &events[0];
+    assert_eq!(e["event"], "replace");
+    assert_eq!(e["role"], "pursuer");
+    assert!(
+        e["cmd"]
+            .as_str()
+            .unwrap()
+            .ends_with("peg-agent --policy greedy"),
+        "{e}"
+    );
+    let at = e["tick"].as_u64().unwrap();
+    assert!(at > 10, "{e}");
+    assert_eq!(v["agents"]["pursuer"]["restarts"], 1);
+    // The replay has the event line right before the line of its tick, and
+    // the pursuer's steps from then on are greedy ones.
+    let replay = std::fs::read_to_string(dir.path().join("out/replay.jsonl")).unwrap();
+    let lines: Vec<Value> = replay
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let k = lines
+        .iter()
+        .position(|l| l["type"] == "event")
+        .expect("an event line");
+    assert_eq!(lines[k]["event"], "replace");
+    assert_eq!(lines[k + 1]["type"], "tick");
+    assert_eq!(lines[k + 1]["tick"], at);
+    let kinds = |from: usize, to: usize| -> Vec<String> {
+        lines[from..to]
+            .iter()
+            .filter(|l| l["type"] == "tick")
+            .map(|l| l["kinds"]["pursuer"].as_str().unwrap().to_string())
+            .filter(|k| k != "pause")
+            .collect()
+    };
+    assert!(kinds(0, k).iter().any(|k| k == "fuzzy"), "fuzzy before");
+    assert!(
+        kinds(k + 1, lines.len()).iter().all(|k| k == "greedy"),
+        "greedy after"
+    );
+    // Such a replay cannot be played again from its scenario: exit 2, saying why.
+    let o = peg(&["replay", "out/replay.jsonl", "--check"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", peg_tests::stderr(&o));
+    assert!(
+        peg_tests::stderr(&o).contains("replaced"),
+        "{}",
+        peg_tests::stderr(&o)
+    );
+    assert!(pids.iter().all(|&p| !alive(p)), "a process is left");
+    assert_clean(&id);
 }
