@@ -4,11 +4,14 @@
 //! *domain* per game (its own `global.prefix` and root path, derived from
 //! the game id), node creation with iceoryx2's signal capture turned off,
 //! the bounded spin-then-block wait every process uses, and the removal of
-//! what a killed game left in `/dev/shm`.
+//! what a killed game left in `/dev/shm`. The Unix-socket transport's
+//! plumbing (socket folder, framed stream) is [`uds`].
 //!
 //! What is exchanged (payload types, service names, protocol version) is
 //! the world's shared-memory schema (`peg_world::shm`); this crate knows
 //! nothing of peg's types, so the world binary can use it too.
+
+pub mod uds;
 
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -383,6 +386,20 @@ pub fn wait_for(
     listener: &Listener<ipc::Service>,
     deadline: Instant,
     spin: Duration,
+    ready: impl FnMut() -> bool,
+    give_up: impl FnMut() -> bool,
+) -> Result<Waited, IpcError> {
+    wait_for_sliced(listener, deadline, spin, WAIT_SLICE, ready, give_up)
+}
+
+/// [`wait_for`] with blocking slices of at most `slice`: `give_up` is
+/// checked at least that often (the supervisor notices a dead agent
+/// within a slice of a few milliseconds instead of [`WAIT_SLICE`]).
+pub fn wait_for_sliced(
+    listener: &Listener<ipc::Service>,
+    deadline: Instant,
+    spin: Duration,
+    slice: Duration,
     mut ready: impl FnMut() -> bool,
     mut give_up: impl FnMut() -> bool,
 ) -> Result<Waited, IpcError> {
@@ -412,7 +429,7 @@ pub fn wait_for(
         if now >= deadline {
             return Ok(Waited::TimedOut);
         }
-        let slice = (deadline - now).min(WAIT_SLICE);
+        let slice = (deadline - now).min(slice);
         match listener.timed_wait(|_| {}, slice) {
             Ok(_) => {}
             // A signal interrupted the wait: the loop checks the flag.

@@ -1,10 +1,11 @@
 //! `peg bench`: the same games in both process layouts, timed
-//! (CONTRACT: the Bench object).
+//! (CONTRACT: the Bench object), over one transport or both.
 //!
-//! For each seed the game is played in process, then one process per role;
-//! their trajectory hashes must be equal, or the bench measured two
-//! different games and fails ([`BenchError::Differs`]). Collected into
-//! hdrhistograms over all games:
+//! For each seed the game is played in process, then one process per role
+//! over each transport asked for (iceoryx2 shared memory, Unix sockets);
+//! their trajectory hashes must be equal, or the bench measured different
+//! games and fails ([`BenchError::Differs`]). Collected into
+//! hdrhistograms over all games, per transport:
 //!
 //! - each agent's decision time, measured inside the agent around
 //!   `Agent::decide` only (multi-process: the agent process's own clock, as
@@ -16,13 +17,26 @@
 //!   agent's decision (what the transport and the wake-ups cost);
 //! - each layout's wall time per game (multi-process: processes started,
 //!   game played, processes stopped; in process: agents built, game played);
-//! - an agent's attach time (start to terrain in hand and agent built) on a
-//!   300 x 300 and a 3000 x 3000 terrain.
+//! - an agent's attach time on a 300 x 300 and a 3000 x 3000 terrain: the
+//!   agent's own work to get the terrain, measured in the agent from the
+//!   start of its attach to its `TerrainView` ready, without the waits for
+//!   the producer. iceoryx2: creating its node and ports, plus from the
+//!   sample's arrival (the check that found it) to the view over it;
+//!   not the wait for the world to build and publish. UDS: the `connect`,
+//!   plus from the terrain header's arrival to the view over the received
+//!   bytes (the bytes copied through the socket, checks); not the wait for
+//!   the supervisor to accept, which prepared the bytes before it started
+//!   the agent.
+//!
+//! The top-level figures describe the first transport (iceoryx2 unless
+//! only uds is asked for); with two, `transports` has each one's.
 
 use crate::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
-use crate::processes::{Launch, MultiProcess, ProcessError};
+use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats};
 use crate::referee::{PlayerFault, Players, Proposal, Tick};
 use crate::result::DecisionUs;
+use crate::transport::{ProcessHost, Transport};
+use crate::uds::UdsHost;
 use peg_agent::Observation;
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
@@ -43,10 +57,11 @@ pub enum BenchError {
     /// The two layouts played different games: the figures would compare
     /// different work.
     #[error(
-        "seed {seed}: the layouts played different games (trajectory hash in process {in_process}, multi-process {multi_process})"
+        "seed {seed}: the layouts played different games (trajectory hash in process {in_process}, multi-process over {transport} {multi_process})"
     )]
     Differs {
         seed: u64,
+        transport: &'static str,
         in_process: String,
         multi_process: String,
     },
@@ -100,19 +115,48 @@ pub struct BenchReport {
     /// An agent's attach time by terrain side ("300", "3000"): the slower
     /// agent of the game, in milliseconds.
     pub attach_ms: BTreeMap<String, f64>,
-    /// The transport measured (not in CONTRACT; added).
+    /// The transport the top-level figures describe (not in CONTRACT; added).
     pub transport: String,
     /// The first seed; game `i` plays seed `seed + i`.
     pub seed: u64,
+    /// With both transports: each one's figures, by name (`iceoryx2`, `uds`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub transports: Option<BTreeMap<String, TransportBench>>,
+}
+
+/// One transport's figures (CONTRACT: `transports.<name>`).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct TransportBench {
+    /// Turn time minus the slower agent's decision.
+    pub ipc_overhead_us: P50P99,
+    /// The slower agent's attach by terrain side, in milliseconds.
+    pub attach_ms: BTreeMap<String, f64>,
+    /// Added: the turn time, the games' wall time, and the mean start-up
+    /// (from starting the host to every agent attached) per game.
+    pub turn_us: P50P99,
+    pub wall_s: f64,
+    pub startup_ms: f64,
 }
 
 /// The raw histograms behind a [`BenchReport`] (for the pictures).
 #[derive(Debug, Clone, Default)]
 pub struct BenchTimings {
-    /// Multi-process decision times per role.
+    /// Multi-process decision times per role (the first transport).
     pub decisions: Vec<(AgentRole, Timing)>,
     pub turn: Layouts<Timing>,
     pub overhead: Timing,
+    /// Every transport's turn and overhead times, in the order asked.
+    pub transports: Vec<(Transport, Timing, Timing)>,
+}
+
+/// What one transport gathered over the games.
+#[derive(Debug, Clone, Default)]
+struct Gathered {
+    decisions: Vec<(AgentRole, Timing)>,
+    turn: Timing,
+    overhead: Timing,
+    wall: Duration,
+    startup: Duration,
 }
 
 /// What to bench.
@@ -121,6 +165,9 @@ pub struct BenchOptions {
     pub games: u64,
     /// Terrain sides for the attach times (CONTRACT: 300 and 3000).
     pub attach_sides: Vec<u32>,
+    /// The transports to measure, at least one; the first one's figures
+    /// are the top-level ones.
+    pub transports: Vec<Transport>,
     /// How to start the processes; its `game` is the prefix of the game ids.
     pub launch: Launch,
 }
@@ -130,7 +177,8 @@ pub type Progress<'a> = &'a mut dyn FnMut(&str);
 
 /// The number of progress steps of a bench.
 pub fn steps(opts: &BenchOptions) -> u64 {
-    2 * opts.games + opts.attach_sides.len() as u64
+    let n = opts.transports.len() as u64;
+    (1 + n) * opts.games + n * opts.attach_sides.len() as u64
 }
 
 /// Runs the bench of `scenario` (its seed is the first game's).
@@ -150,13 +198,13 @@ pub fn run(
         .iter()
         .map(|a| a.role)
         .collect();
-    let mut t = BenchTimings {
+    let fresh = || Gathered {
         decisions: roles.iter().map(|&r| (r, Timing::default())).collect(),
-        ..BenchTimings::default()
+        ..Gathered::default()
     };
-    let mut in_decisions: Vec<(AgentRole, Timing)> =
-        roles.iter().map(|&r| (r, Timing::default())).collect();
-    let mut wall = Layouts::<Duration>::default();
+    let mut inproc = fresh();
+    let mut over: Vec<(Transport, Gathered)> =
+        opts.transports.iter().map(|&t| (t, fresh())).collect();
     let mut turns = 0u64;
     for i in 0..opts.games {
         let s = Scenario {
@@ -173,47 +221,67 @@ pub fn run(
         progress(&format!("seed {} in process", s.seed));
         let t0 = Instant::now();
         let (a, turn, dec) = play_in_process(&s, &terrain, label, &game_opts, &roles)?;
-        wall.in_process += t0.elapsed();
-        t.turn.in_process.add(&turn);
-        for ((_, acc), (_, d)) in in_decisions.iter_mut().zip(&dec) {
-            acc.add(d);
-        }
+        inproc.wall += t0.elapsed();
+        inproc.turn.add(&turn);
+        add_decisions(&mut inproc.decisions, &dec);
 
-        progress(&format!("seed {} multi-process", s.seed));
-        let launch = Launch {
-            game: game_opts.game.clone(),
-            ..opts.launch.clone()
-        };
-        let t0 = Instant::now();
-        let (b, stats, dec) = play_multi_process(&s, &terrain, label, &game_opts, &launch, &roles)?;
-        wall.multi_process += t0.elapsed();
-        t.turn.multi_process.add(&stats.turn);
-        t.overhead.add(&stats.overhead);
-        for ((_, acc), (_, d)) in t.decisions.iter_mut().zip(&dec) {
-            acc.add(d);
+        for (transport, g) in &mut over {
+            progress(&format!("seed {} over {}", s.seed, transport.name()));
+            let launch = Launch {
+                game: format!("{}-{}", game_opts.game, transport.name()),
+                ..opts.launch.clone()
+            };
+            let t0 = Instant::now();
+            let (b, stats, dec) = match transport {
+                Transport::Iceoryx2 => play_processes::<MultiProcess>(
+                    &s, &terrain, label, &game_opts, &launch, &roles,
+                )?,
+                Transport::Uds => {
+                    play_processes::<UdsHost>(&s, &terrain, label, &game_opts, &launch, &roles)?
+                }
+            };
+            g.wall += t0.elapsed();
+            g.startup += stats.started;
+            g.turn.add(&stats.turn);
+            g.overhead.add(&stats.overhead);
+            add_decisions(&mut g.decisions, &dec);
+            if a.result.trajectory_hash != b.result.trajectory_hash {
+                return Err(BenchError::Differs {
+                    seed: s.seed,
+                    transport: transport.name(),
+                    in_process: a.result.trajectory_hash,
+                    multi_process: b.result.trajectory_hash,
+                });
+            }
         }
-
-        if a.result.trajectory_hash != b.result.trajectory_hash {
-            return Err(BenchError::Differs {
-                seed: s.seed,
-                in_process: a.result.trajectory_hash,
-                multi_process: b.result.trajectory_hash,
-            });
-        }
-        turns += u64::from(b.result.ticks);
+        turns += u64::from(a.result.ticks);
     }
 
-    let mut attach_ms = BTreeMap::new();
+    let mut attach_ms: Vec<BTreeMap<String, f64>> = vec![BTreeMap::new(); over.len()];
     for &side in &opts.attach_sides {
-        progress(&format!("attach on {side} x {side}"));
-        let ms = attach(scenario, side, label, &opts.launch)?;
-        attach_ms.insert(side.to_string(), ms);
+        let (s, terrain) = attach_terrain(scenario, side, label)?;
+        for (k, (transport, _)) in over.iter().enumerate() {
+            progress(&format!(
+                "attach on {side} x {side} over {}",
+                transport.name()
+            ));
+            let launch = Launch {
+                game: format!("{}-attach-{side}-{}", opts.launch.game, transport.name()),
+                ..opts.launch.clone()
+            };
+            let ms = match transport {
+                Transport::Iceoryx2 => attach::<MultiProcess>(&s, &terrain, &launch)?,
+                Transport::Uds => attach::<UdsHost>(&s, &terrain, &launch)?,
+            };
+            attach_ms[k].insert(side.to_string(), ms);
+        }
     }
 
-    let agents = t
+    let (first, g) = &over[0];
+    let agents = g
         .decisions
         .iter()
-        .zip(&in_decisions)
+        .zip(&inproc.decisions)
         .map(|((role, m), (_, p))| {
             (
                 role.name().to_string(),
@@ -225,32 +293,64 @@ pub fn run(
             )
         })
         .collect();
+    let transports = (over.len() > 1).then(|| {
+        over.iter()
+            .zip(&attach_ms)
+            .map(|((t, g), attach)| {
+                (
+                    t.name().to_string(),
+                    TransportBench {
+                        ipc_overhead_us: g.overhead.summary().into(),
+                        attach_ms: attach.clone(),
+                        turn_us: g.turn.summary().into(),
+                        wall_s: g.wall.as_secs_f64(),
+                        startup_ms: g.startup.as_secs_f64() * 1e3 / opts.games as f64,
+                    },
+                )
+            })
+            .collect()
+    });
     let report = BenchReport {
         games: opts.games,
         turns,
         agents,
         turn_us: Layouts {
-            multi_process: t.turn.multi_process.summary().into(),
-            in_process: t.turn.in_process.summary().into(),
+            multi_process: g.turn.summary().into(),
+            in_process: inproc.turn.summary().into(),
         },
-        ipc_overhead_us: t.overhead.summary().into(),
+        ipc_overhead_us: g.overhead.summary().into(),
         wall_s: Layouts {
-            multi_process: wall.multi_process.as_secs_f64(),
-            in_process: wall.in_process.as_secs_f64(),
+            multi_process: g.wall.as_secs_f64(),
+            in_process: inproc.wall.as_secs_f64(),
         },
-        attach_ms,
-        transport: "iceoryx2".into(),
+        attach_ms: attach_ms[0].clone(),
+        transport: first.name().into(),
         seed: scenario.seed,
+        transports,
     };
-    Ok((report, t))
+    let timings = BenchTimings {
+        decisions: g.decisions.clone(),
+        turn: Layouts {
+            multi_process: g.turn.clone(),
+            in_process: inproc.turn.clone(),
+        },
+        overhead: g.overhead.clone(),
+        transports: over
+            .iter()
+            .map(|(t, g)| (*t, g.turn.clone(), g.overhead.clone()))
+            .collect(),
+    };
+    Ok((report, timings))
+}
+
+fn add_decisions(acc: &mut [(AgentRole, Timing)], dec: &[(AgentRole, Timing)]) {
+    for ((_, a), (_, d)) in acc.iter_mut().zip(dec) {
+        a.add(d);
+    }
 }
 
 type Played = (crate::GameReport, Timing, Vec<(AgentRole, Timing)>);
-type PlayedMulti = (
-    crate::GameReport,
-    crate::processes::TurnStats,
-    Vec<(AgentRole, Timing)>,
-);
+type PlayedMulti = (crate::GameReport, TurnStats, Vec<(AgentRole, Timing)>);
 
 fn play_in_process(
     s: &Scenario,
@@ -276,7 +376,8 @@ fn play_in_process(
     Ok((report, turn, dec))
 }
 
-fn play_multi_process(
+/// One game one process per agent over the host `H`'s transport.
+fn play_processes<H: ProcessHost>(
     s: &Scenario,
     terrain: &Terrain,
     label: &str,
@@ -286,7 +387,7 @@ fn play_multi_process(
 ) -> Result<PlayedMulti, BenchError> {
     let view = terrain.view();
     let referee = referee_for(s, view, label)?;
-    let mut host = MultiProcess::start(s, terrain, launch)?;
+    let mut host = H::start_with(s, terrain, launch, &[])?;
     let report = play_on(s, view, opts, referee, &mut host, &mut ());
     let stats = host.stats().clone();
     let dec = roles
@@ -301,8 +402,12 @@ fn play_multi_process(
     Ok((report?, stats, dec))
 }
 
-/// The slower agent's attach time on a `side` x `side` terrain, in ms.
-fn attach(scenario: &Scenario, side: u32, label: &str, launch: &Launch) -> Result<f64, BenchError> {
+/// The scenario and terrain of the attach measurement on `side` x `side`.
+fn attach_terrain(
+    scenario: &Scenario,
+    side: u32,
+    label: &str,
+) -> Result<(Scenario, Terrain), BenchError> {
     let mut s = Scenario {
         seed: scenario.seed,
         mode: scenario.mode,
@@ -313,11 +418,17 @@ fn attach(scenario: &Scenario, side: u32, label: &str, launch: &Launch) -> Resul
     s.max_ticks = 50;
     let label = format!("{label} (attach, {side} x {side})");
     let terrain = build_terrain(&s, &label)?;
-    let launch = Launch {
-        game: format!("{}-attach-{side}", launch.game),
-        ..launch.clone()
-    };
-    let mut host = MultiProcess::start(&s, &terrain, &launch)?;
+    Ok((s, terrain))
+}
+
+/// The slower agent's attach time (as the agents report it) over `H`'s
+/// transport, in ms.
+fn attach<H: ProcessHost>(
+    s: &Scenario,
+    terrain: &Terrain,
+    launch: &Launch,
+) -> Result<f64, BenchError> {
+    let mut host = H::start_with(s, terrain, launch, &[])?;
     let ms = host
         .stats()
         .attach

@@ -1,11 +1,13 @@
 //! `peg bench`: decision latency per agent, turn time and overhead, and
-//! wall time, multi-process against in process on the same games
-//! (CONTRACT: the Bench object; `peg_supervisor::bench` does the work).
+//! wall time, multi-process against in process on the same games, over
+//! iceoryx2, Unix sockets or both side by side (CONTRACT: the Bench
+//! object; `peg_supervisor::bench` does the work).
 
 use crate::output::write_all_atomically;
 use crate::scenario_args::ScenarioArgs;
 use anyhow::{Result, bail};
 use peg_supervisor::bench::{self, BenchError, BenchOptions, BenchReport, BenchTimings};
+use peg_supervisor::transport::Transport as Tr;
 use peg_world::Mode;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
@@ -31,8 +33,8 @@ pub struct BenchArgs {
     /// the default scenario are about 7000 turns: a p99 from 70 turns).
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub games: u64,
-    /// The transport between the processes. Only iceoryx2 (shared memory)
-    /// is available so far.
+    /// The transport between the processes: iceoryx2 shared memory, Unix
+    /// domain sockets, or both on the same games, side by side.
     #[arg(long, value_enum, default_value = "iceoryx2")]
     pub transport: Transport,
     /// Print the Bench object as JSON instead of the table.
@@ -59,16 +61,6 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs) -> Result<ExitCode> {
-    if args.transport != Transport::Iceoryx2 {
-        bail!(
-            "--transport {}: not available yet; only iceoryx2 (shared memory) is implemented",
-            if args.transport == Transport::Uds {
-                "uds"
-            } else {
-                "both"
-            }
-        );
-    }
     if args.games == 0 {
         bail!("--games: must be at least 1");
     }
@@ -98,6 +90,11 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
     let opts = BenchOptions {
         games: args.games,
         attach_sides: args.attach_sides.clone(),
+        transports: match args.transport {
+            Transport::Iceoryx2 => vec![Tr::Iceoryx2],
+            Transport::Uds => vec![Tr::Uds],
+            Transport::Both => vec![Tr::Iceoryx2, Tr::Uds],
+        },
         launch: args
             .layout
             .launch(&prefix, Duration::from_millis(args.deadline_ms))?,
@@ -176,17 +173,15 @@ fn pictures(report: &BenchReport, t: &BenchTimings, label: &str) -> [image::RgbI
         .iter()
         .map(|(role, tm)| (role.name().to_string(), bench::samples_us(tm)))
         .collect();
-    let turns = vec![
-        (
-            "turn, multi-process".to_string(),
-            bench::samples_us(&t.turn.multi_process),
-        ),
-        (
-            "turn, in process".to_string(),
-            bench::samples_us(&t.turn.in_process),
-        ),
-        ("overhead".to_string(), bench::samples_us(&t.overhead)),
-    ];
+    let mut turns = vec![(
+        "turn, in process".to_string(),
+        bench::samples_us(&t.turn.in_process),
+    )];
+    for (tr, turn, overhead) in &t.transports {
+        let name = tr.name();
+        turns.push((format!("turn, {name}"), bench::samples_us(turn)));
+        turns.push((format!("overhead, {name}"), bench::samples_us(overhead)));
+    }
     [
         draw(
             "peg bench: decision latency inside the agent (us)",
@@ -200,15 +195,22 @@ fn pictures(report: &BenchReport, t: &BenchTimings, label: &str) -> [image::RgbI
 fn table(b: &BenchReport, label: &str) -> String {
     let mut s = String::new();
     let last = b.seed.wrapping_add(b.games - 1);
+    let transports = match &b.transports {
+        Some(t) => format!(
+            "transports {} (figures below the table: {})",
+            t.keys().cloned().collect::<Vec<_>>().join(" and "),
+            b.transport
+        ),
+        None => format!("transport {}", b.transport),
+    };
     let _ = writeln!(
         s,
-        "peg bench: {label}, {} game{} (seeds {}..={last}), {} turns, transport {}; \
-         trajectories equal in both layouts",
+        "peg bench: {label}, {} game{} (seeds {}..={last}), {} turns, {transports}; \
+         trajectories equal in every layout",
         b.games,
         if b.games == 1 { "" } else { "s" },
         b.seed,
         b.turns,
-        b.transport
     );
     let _ = writeln!(
         s,
@@ -257,9 +259,67 @@ fn table(b: &BenchReport, label: &str) -> String {
     if !attach.is_empty() {
         let _ = writeln!(
             s,
-            "agent attach (start to terrain in hand, slower agent): {}",
+            "agent attach (its own work, start of attach to terrain view ready, slower agent): {}",
             attach.join(", ")
         );
     }
+    if let Some(t) = &b.transports {
+        side_by_side(&mut s, t);
+    }
     s
+}
+
+/// The transports' figures side by side, each against iceoryx2.
+fn side_by_side(s: &mut String, t: &std::collections::BTreeMap<String, bench::TransportBench>) {
+    let names: Vec<&String> = t.keys().collect();
+    let _ = write!(s, "\n{:<34}", "transports, same games");
+    for n in &names {
+        let _ = write!(s, " {n:>10}");
+    }
+    let _ = writeln!(s, "   ratio to iceoryx2");
+    let mut sides: Vec<&String> = t.values().flat_map(|x| x.attach_ms.keys()).collect();
+    sides.sort_by_key(|k| k.parse::<u64>().unwrap_or(u64::MAX));
+    sides.dedup();
+    let row = |f: &dyn Fn(&bench::TransportBench) -> f64| -> Vec<f64> {
+        names.iter().map(|n| f(&t[*n])).collect()
+    };
+    let mut rows = vec![
+        (
+            "overhead p50 (us)".to_string(),
+            row(&|x| x.ipc_overhead_us.p50),
+        ),
+        (
+            "overhead p99 (us)".to_string(),
+            row(&|x| x.ipc_overhead_us.p99),
+        ),
+        ("turn p50 (us)".to_string(), row(&|x| x.turn_us.p50)),
+        ("turn p99 (us)".to_string(), row(&|x| x.turn_us.p99)),
+        ("start-up per game (ms)".to_string(), row(&|x| x.startup_ms)),
+        ("wall, all games (s)".to_string(), row(&|x| x.wall_s)),
+    ];
+    for side in sides {
+        let at = |x: &bench::TransportBench| x.attach_ms.get(side).copied().unwrap_or(f64::NAN);
+        rows.push((format!("attach {side} x {side} (ms)"), row(&at)));
+    }
+    let base = names.iter().position(|n| *n == "iceoryx2").unwrap_or(0);
+    for (what, values) in &rows {
+        let _ = write!(s, "  {what:<32}");
+        for v in values {
+            let _ = write!(s, " {v:>10.1}");
+        }
+        let ratios: Vec<String> = names
+            .iter()
+            .zip(values)
+            .enumerate()
+            .filter(|(k, _)| *k != base)
+            .map(|(_, (n, v))| {
+                if values[base] > 0.0 {
+                    format!("{n} {:.1}x", v / values[base])
+                } else {
+                    format!("{n} -")
+                }
+            })
+            .collect();
+        let _ = writeln!(s, "   {}", ratios.join(", "));
+    }
 }

@@ -37,6 +37,11 @@ pub struct RunArgs {
     pub in_process: bool,
     #[command(flatten)]
     pub layout: crate::layout_args::LayoutArgs,
+    /// The transport between the processes: iceoryx2 shared memory (the
+    /// default) or Unix domain sockets (uds: no world process, no
+    /// restarts, no `peg ctl`; same result).
+    #[arg(long, value_enum, value_name = "TRANSPORT")]
+    pub transport: Option<RunTransport>,
     /// Folder for result.json, replay.jsonl and map.png.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -73,6 +78,13 @@ pub struct RunArgs {
     pub watch: bool,
 }
 
+/// `--transport` of `peg run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RunTransport {
+    Iceoryx2,
+    Uds,
+}
+
 pub fn run(args: RunArgs) -> Result<ExitCode> {
     let r = args.scenario.resolve(args.mode)?;
     let scenario = r.scenario;
@@ -96,6 +108,18 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     if args.deadline_ms == 0 {
         bail!("--deadline-ms: must be at least 1");
     }
+    if args.transport == Some(RunTransport::Uds)
+        && (args.in_process || !args.snapshot.is_empty() || args.watch)
+    {
+        bail!(
+            "--transport uds: connects agent processes, but --in-process, --snapshot and \
+             --watch run the game in process"
+        );
+    }
+    let transport = match args.transport {
+        Some(RunTransport::Uds) => peg_supervisor::transport::Transport::Uds,
+        _ => peg_supervisor::transport::Transport::Iceoryx2,
+    };
     let game_id = match args.game {
         Some(g) => {
             peg_ipc::check_game_id(&g).context("--game")?;
@@ -132,7 +156,14 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         // The fuzzy systems are checked here too, so bad input exits 2
         // before any process starts.
         peg_supervisor::InProcess::new(&scenario, terrain.view(), &r.label)?;
-        match crate::layout_args::play(&scenario, &terrain, &r.label, &opts, &args.layout)? {
+        match crate::layout_args::play(
+            &scenario,
+            &terrain,
+            &r.label,
+            &opts,
+            &args.layout,
+            transport,
+        )? {
             Some(report) => report,
             None => return Ok(ExitCode::from(130)),
         }

@@ -88,7 +88,7 @@ fn bench_table_names_the_figures() {
     let t = String::from_utf8_lossy(&o.stdout);
     for w in [
         "1 game (seeds 3..=3)",
-        "trajectories equal",
+        "trajectories equal in every layout",
         "evader, multi-process",
         "pursuer, in process",
         "turn, multi-process",
@@ -101,6 +101,76 @@ fn bench_table_names_the_figures() {
 }
 
 #[test]
+fn bench_both_transports_side_by_side() {
+    let dir = tempfile::tempdir().unwrap();
+    // One game and the small terrain's attach keep it quick; the 3000 x
+    // 3000 attach is the same code (the default sides, tested above).
+    let args = [
+        "bench",
+        "--games",
+        "1",
+        "--transport",
+        "both",
+        "--attach-sides",
+        "300",
+    ];
+    let o = peg(&[&args[..], &["--json"]].concat(), dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let b: Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
+    // The top level describes the default transport.
+    assert_eq!(b["transport"], "iceoryx2", "{b}");
+    for t in ["iceoryx2", "uds"] {
+        for q in ["p50", "p99"] {
+            let v = number(&b, &format!("transports.{t}.ipc_overhead_us.{q}"));
+            assert!(v > 0.0, "transports.{t}.ipc_overhead_us.{q}: {b}");
+        }
+        let v = number(&b, &format!("transports.{t}.attach_ms.300"));
+        assert!(v > 0.0, "transports.{t}.attach_ms.300: {b}");
+    }
+    assert_eq!(
+        b["ipc_overhead_us"], b["transports"]["iceoryx2"]["ipc_overhead_us"],
+        "{b}"
+    );
+    assert_eq!(
+        b["attach_ms"], b["transports"]["iceoryx2"]["attach_ms"],
+        "{b}"
+    );
+
+    let o = peg(&args, dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = String::from_utf8_lossy(&o.stdout);
+    for w in [
+        "transports iceoryx2 and uds",
+        "ratio to iceoryx2",
+        "overhead p50 (us)",
+        "attach 300 x 300 (ms)",
+        "uds ",
+    ] {
+        assert!(t.contains(w), "`{w}` missing from the table:\n{t}");
+    }
+
+    // uds alone: the top level describes it, no `transports`.
+    let o = peg(
+        &[
+            "bench",
+            "--games",
+            "1",
+            "--transport",
+            "uds",
+            "--attach-sides",
+            "300",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let b: Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
+    assert_eq!(b["transport"], "uds", "{b}");
+    assert!(b.get("transports").is_none(), "{b}");
+    assert!(number(&b, "ipc_overhead_us.p50") > 0.0, "{b}");
+}
+
+#[test]
 fn bench_bad_flags_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     for (args, says) in [
@@ -110,8 +180,6 @@ fn bench_bad_flags_exit_2() {
             &["bench", "--transport", "carrier-pigeon"][..],
             "--transport",
         ),
-        (&["bench", "--transport", "uds"][..], "not available yet"),
-        (&["bench", "--transport", "both"][..], "not available yet"),
         (&["bench", "--no-such-flag"][..], "--no-such-flag"),
         (
             &["bench", "--dem", "missing.asc", "--games", "1"][..],

@@ -5,7 +5,8 @@
 //! scenario files and the built-in presets, the seeded terrain generator,
 //! DEM import, reachability checks, the seeded random streams every
 //! process derives from the game seed, and the shared-memory schema
-//! (`shm`: the payloads and service names the processes exchange). Its
+//! (`shm`: the payloads and service names the processes exchange; `uds`:
+//! the same messages over Unix sockets, with bincode). Its
 //! binary `peg-world` publishes the terrain and the game state.
 //!
 //! The library must not decide anything an agent or the referee decides,
@@ -28,3 +29,4 @@ pub mod scenario;
 pub use assemble::build_terrain;
 pub use scenario::{Mode, Scenario, ScenarioError};
 pub mod shm;
+pub mod uds;

@@ -169,6 +169,9 @@ pub enum SchemaError {
     Terrain(String),
     #[error("message field `{field}` has the invalid value {value}")]
     Field { field: &'static str, value: i64 },
+    /// A frame of the Unix-socket transport that does not decode (`crate::uds`).
+    #[error("malformed message: {0}")]
+    Malformed(String),
 }
 
 /// Checks a message's protocol field.
@@ -235,7 +238,9 @@ pub mod intel_kind {
 /// One agent's observation for one tick (`SPEC §8`): its own position and
 /// destination and the intel the referee allows. Nothing else.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
 #[type_name("peg/obs.v1")]
 pub struct ObsMsg {
     /// Increases with every request; the answer must carry it.
@@ -272,6 +277,8 @@ pub mod step_kind {
     pub const FUZZY: u8 = 1;
     pub const BACKTRACK: u8 = 2;
     pub const UNWET: u8 = 3;
+    /// A step along a planned path (`peg-agent --policy dstar`).
+    pub const PLANNED: u8 = 4;
 }
 
 /// [`MoveMsg::delta_flags`] bits: which optional parts of the state delta are set.
@@ -287,7 +294,9 @@ pub mod delta_flag {
 /// decision changed in its state (`peg_agent::Delta`), so that the
 /// supervisor can hand a restarted agent the state after its last answer.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
 #[type_name("peg/move.v2")]
 pub struct MoveMsg {
     /// The `seq` of the observation answered (0 for HELLO).

@@ -11,19 +11,36 @@
 //! (subscriber), `move/<role>` (publisher) and the wake-up events. None of
 //! them carries the opponent's position beyond the intel the referee puts
 //! in this agent's observation.
+//!
+//! With `--transport uds --socket PATH` the same turns go over a Unix
+//! socket instead (`uds.rs`): the supervisor sends the terrain as bytes.
+//! Both transports share the agent's set-up ([`build`]) and the
+//! per-observation step ([`step`]).
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use iceoryx2::prelude::*;
-use peg_agent::{Agent, AgentConfig, Network, Window, wire};
+use peg_agent::{AgentConfig, Network, Player, Policy, Window, wire};
 use peg_ipc::{Domain, IpcError, Waited, wait_for};
-use peg_learner::values;
+use peg_learner::{Rates, values};
 use peg_world::scenario::{AgentRole, Origin};
-use peg_world::shm::{self, MoveMsg, move_kind, obs_kind, services, supervisor_event, world_event};
-use peg_world::{Cell, Scenario};
-use std::path::Path;
+use peg_world::shm::{
+    self, MoveMsg, ObsMsg, move_kind, obs_kind, services, supervisor_event, world_event,
+};
+use peg_world::{Cell, Scenario, TerrainView};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
+
+#[path = "peg-agent/uds.rs"]
+mod uds;
+
+/// `--transport`: how the agent talks to the supervisor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Transport {
+    Iceoryx2,
+    Uds,
+}
 
 #[derive(Debug, Parser)]
 #[command(name = "peg-agent", version, about = "One agent process of a peg game")]
@@ -60,6 +77,21 @@ struct Args {
     /// Test hook: --crash-at-tick applies to restarted processes too.
     #[arg(long, hide = true)]
     crash_on_resume: bool,
+    /// How to talk to the supervisor: iceoryx2 shared memory, or a Unix
+    /// socket (`--socket`; appended by `peg run --transport uds`).
+    #[arg(long, value_enum, default_value = "iceoryx2")]
+    transport: Transport,
+    /// With --transport uds: the supervisor's socket to connect to.
+    #[arg(long, value_name = "PATH", required_if_eq("transport", "uds"))]
+    socket: Option<PathBuf>,
+    /// Test hook (--transport uds): at the first decision on tick N or
+    /// later, answer with a frame that does not decode instead of the move.
+    #[arg(long, value_name = "N", hide = true)]
+    garbage_at_tick: Option<u32>,
+    /// How to decide: fuzzy (the thesis agent), greedy or dstar
+    /// (docs/policies.md). Overrides the scenario's `policy` of this role.
+    #[arg(long, value_name = "NAME")]
+    policy: Option<Policy>,
 }
 
 fn parse_role(s: &str) -> Result<AgentRole, String> {
@@ -77,7 +109,11 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let args = Args::parse();
-    match run(&args) {
+    let ran = match args.transport {
+        Transport::Iceoryx2 => run(&args),
+        Transport::Uds => uds::run(&args),
+    };
+    match ran {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("peg-agent ({}): error: {e:#}", args.role.name());
@@ -94,12 +130,14 @@ fn run(args: &Args) -> Result<()> {
     peg_ipc::install_stop_signals();
     let role = args.role.name();
     let domain = Domain::new(&args.game)?;
-    let node = domain.node(role)?;
     let attach_deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
 
     // Attach: subscribe, then ask the world to deliver the history until
-    // the sample is here.
+    // the sample is here. The attach time is the agent's own work: the
+    // node and ports, then from the sample's arrival to the view ready;
+    // not the wait for the world to build and publish its terrain.
     let attach_started = Instant::now();
+    let node = domain.node(role)?;
     let terrain = services::terrain(&node, &domain)?
         .subscriber_builder()
         .create()
@@ -112,6 +150,8 @@ fn run(args: &Args) -> Result<()> {
         .notifier_builder()
         .create()
         .map_err(|e| iox("world notifier")(&e))?;
+    let setup = attach_started.elapsed();
+    let mut arrived = Instant::now();
     let mut sample = None;
     while sample.is_none() {
         world
@@ -121,7 +161,14 @@ fn run(args: &Args) -> Result<()> {
             &terrain_ready,
             (Instant::now() + Duration::from_millis(100)).min(attach_deadline),
             Duration::ZERO,
-            || terrain.has_samples().unwrap_or(false),
+            || {
+                let t = Instant::now();
+                let here = terrain.has_samples().unwrap_or(false);
+                if here {
+                    arrived = t;
+                }
+                here
+            },
             || false,
         )?;
         match got {
@@ -139,23 +186,8 @@ fn run(args: &Args) -> Result<()> {
     }
     let sample = sample.expect("loop ends with a sample");
     let (view, scenario_text) = shm::terrain_view(sample.user_header(), sample.payload())?;
-    let attach = attach_started.elapsed();
-    let scenario = Scenario::parse(
-        scenario_text,
-        &Origin {
-            label: format!("scenario of game `{}`", args.game),
-            dir: "/".into(),
-        },
-    )?;
-    let cfg = AgentConfig::from_scenario(&scenario, args.role).with_context(|| {
-        format!(
-            "the {role} does not play in mode `{}`",
-            scenario.mode.name()
-        )
-    })?;
-    let net = Network::load(&scenario.fis)?;
-    let rates = cfg.learning;
-    let mut agent = Agent::new(cfg, net);
+    let attach = setup + arrived.elapsed();
+    let (mut agent, rates) = build(scenario_text, args)?;
     tracing::info!(
         role,
         width = view.width(),
@@ -208,15 +240,6 @@ fn run(args: &Args) -> Result<()> {
     } else {
         None
     };
-    let hello = MoveMsg {
-        protocol: args.protocol.unwrap_or(shm::PROTOCOL),
-        kind: move_kind::HELLO,
-        pid: std::process::id(),
-        // In a hello: the time from subscribing to the terrain in hand.
-        decision_ns: attach.as_nanos() as u64,
-        version: shm::version_bytes(env!("CARGO_PKG_VERSION")),
-        ..MoveMsg::default()
-    };
     let say = |m: MoveMsg| -> Result<()> {
         moves.send_copy(m).map_err(|e| iox("move send")(&e))?;
         supervisor
@@ -224,7 +247,7 @@ fn run(args: &Args) -> Result<()> {
             .map_err(|e| iox("supervisor notify")(&e))?;
         Ok(())
     };
-    say(hello)?;
+    say(hello(args, attach))?;
 
     let spin = Duration::from_micros(args.spin_us);
     // The scenario identity the start values were saved under, echoed in
@@ -274,12 +297,7 @@ fn run(args: &Args) -> Result<()> {
             .receive()
             .map_err(|e| iox("values receive")(&e))?
             .context("start values vanished")?;
-        let label = shm::values_service(role);
-        let file = values::decode(sample.payload(), Path::new(&label))?;
-        identity = file.identity.clone();
-        let learner = values::check(file, Path::new(&label), &identity, role, rates)?;
-        agent.set_learner(learner);
-        tracing::debug!(role, "start values in hand");
+        identity = start_values(&mut agent, sample.payload(), args.role, rates)?;
     }
     let idle = Duration::from_secs(args.idle_timeout_s);
     let mut pending = None;
@@ -303,53 +321,138 @@ fn run(args: &Args) -> Result<()> {
             Waited::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
         }
         let m = pending.take().expect("ready means a request");
-        shm::check_protocol(m.protocol)?;
-        if m.kind == obs_kind::STOP {
-            tracing::debug!(role, "stop");
-            return Ok(());
-        }
-        if m.kind == obs_kind::FINISH {
-            // The game is over: the last update, then the values go back.
-            let pos = Cell::new(m.x, m.y);
-            agent.finish(pos, &Window::new(view, pos));
-            if let (Some((_, learned)), Some(l)) = (&learn_ports, agent.learner()) {
-                let bytes = values::encode(l, &identity, role)?;
-                learned
-                    .loan_slice_uninit(bytes.len())
-                    .map_err(|e| iox("learned loan")(&e))?
-                    .write_from_slice(&bytes)
-                    .send()
-                    .map_err(|e| iox("learned send")(&e))?;
-                supervisor
-                    .notify_with_custom_event_id(EventId::new(supervisor_event::AGENT))
-                    .map_err(|e| iox("supervisor notify")(&e))?;
-                tracing::debug!(role, tick = m.tick, "learned values sent");
+        match step(&mut agent, view, &m, args, &identity)? {
+            Step::Stop => return Ok(()),
+            Step::Learned(bytes) => {
+                if let (Some((_, learned)), Some(bytes)) = (&learn_ports, bytes) {
+                    learned
+                        .loan_slice_uninit(bytes.len())
+                        .map_err(|e| iox("learned loan")(&e))?
+                        .write_from_slice(&bytes)
+                        .send()
+                        .map_err(|e| iox("learned send")(&e))?;
+                    supervisor
+                        .notify_with_custom_event_id(EventId::new(supervisor_event::AGENT))
+                        .map_err(|e| iox("supervisor notify")(&e))?;
+                    tracing::debug!(role, tick = m.tick, "learned values sent");
+                }
             }
-            continue;
+            Step::Answer(msg) => say(msg)?,
         }
-        let o = wire::observation(&m)?;
-        let window = Window::new(view, o.position);
-        let started = Instant::now();
-        let d = agent.decide(&o, &window);
-        let took = started.elapsed();
-        if args.crash_at_tick.is_some_and(|t| m.tick >= t) && (!args.resume || args.crash_on_resume)
-        {
-            tracing::warn!(role, tick = m.tick, "test hook: crashing");
-            std::process::exit(3);
-        }
-        if let Some(ms) = args.delay_ms {
-            std::thread::sleep(Duration::from_millis(ms));
-        }
-        say(wire::move_msg(
-            m.seq,
-            m.tick,
-            o.position,
-            d.step,
-            d.kind,
-            d.violations,
-            d.delay_high,
-            took.as_nanos() as u64,
-            agent.delta(),
-        ))?;
     }
+}
+
+/// The agent of `args.role` for the resolved scenario a supervisor sent
+/// (either transport), and its learning rates (learning modes).
+fn build(scenario_text: &str, args: &Args) -> Result<(Player, Option<Rates>)> {
+    let role = args.role.name();
+    let scenario = Scenario::parse(
+        scenario_text,
+        &Origin {
+            label: format!("scenario of game `{}`", args.game),
+            dir: "/".into(),
+        },
+    )?;
+    let cfg = AgentConfig::from_scenario(&scenario, args.role).with_context(|| {
+        format!(
+            "the {role} does not play in mode `{}`",
+            scenario.mode.name()
+        )
+    })?;
+    let net = Network::load(&scenario.fis)?;
+    let rates = cfg.learning;
+    let policy = args
+        .policy
+        .or_else(|| Player::scenario_policy(&scenario, args.role))
+        .unwrap_or_default();
+    tracing::info!(role, policy = policy.name(), "policy");
+    Ok((Player::new(policy, cfg, net), rates))
+}
+
+/// The hello: protocol, version, pid and, in `decision_ns`, the attach time.
+fn hello(args: &Args, attach: Duration) -> MoveMsg {
+    MoveMsg {
+        protocol: args.protocol.unwrap_or(shm::PROTOCOL),
+        kind: move_kind::HELLO,
+        pid: std::process::id(),
+        decision_ns: attach.as_nanos() as u64,
+        version: shm::version_bytes(env!("CARGO_PKG_VERSION")),
+        ..MoveMsg::default()
+    }
+}
+
+/// Learning modes: the start values the supervisor sent (a value file's
+/// bytes), checked and given to the agent; returns the scenario identity
+/// they were saved under, which the learned values echo.
+fn start_values(agent: &mut Player, bytes: &[u8], role: AgentRole, rates: Rates) -> Result<String> {
+    let role = role.name();
+    let label = shm::values_service(role);
+    let file = values::decode(bytes, Path::new(&label))?;
+    let identity = file.identity.clone();
+    let learner = values::check(file, Path::new(&label), &identity, role, rates)?;
+    agent.set_learner(learner);
+    tracing::debug!(role, "start values in hand");
+    Ok(identity)
+}
+
+/// What one request asks of the agent, whatever carried it.
+enum Step {
+    /// STOP: exit.
+    Stop,
+    /// FINISH: the last learning update was made; the learner's value file
+    /// (learning agents) goes back to the supervisor.
+    Learned(Option<Vec<u8>>),
+    /// DECIDE: the MOVE answering it (decision timed, state delta set).
+    Answer(MoveMsg),
+}
+
+/// One request: checks it, then stops, finishes or decides on a window of
+/// `view` and builds the answer. The test hooks (`--crash-at-tick`,
+/// `--delay-ms`) act here, so they work over both transports.
+fn step(
+    agent: &mut Player,
+    view: TerrainView<'_>,
+    m: &ObsMsg,
+    args: &Args,
+    identity: &str,
+) -> Result<Step> {
+    let role = args.role.name();
+    shm::check_protocol(m.protocol)?;
+    if m.kind == obs_kind::STOP {
+        tracing::debug!(role, "stop");
+        return Ok(Step::Stop);
+    }
+    if m.kind == obs_kind::FINISH {
+        // The game is over: the last update, then the values go back.
+        let pos = Cell::new(m.x, m.y);
+        agent.finish(pos, &Window::new(view, pos));
+        let bytes = match agent.learner() {
+            Some(l) => Some(values::encode(l, identity, role)?),
+            None => None,
+        };
+        return Ok(Step::Learned(bytes));
+    }
+    let o = wire::observation(m)?;
+    let window = Window::new(view, o.position);
+    let started = Instant::now();
+    let d = agent.decide(&o, &window);
+    let took = started.elapsed();
+    if args.crash_at_tick.is_some_and(|t| m.tick >= t) && (!args.resume || args.crash_on_resume) {
+        tracing::warn!(role, tick = m.tick, "test hook: crashing");
+        std::process::exit(3);
+    }
+    if let Some(ms) = args.delay_ms {
+        std::thread::sleep(Duration::from_millis(ms));
+    }
+    Ok(Step::Answer(wire::move_msg(
+        m.seq,
+        m.tick,
+        o.position,
+        d.step,
+        d.kind,
+        d.violations,
+        d.delay_high,
+        took.as_nanos() as u64,
+        agent.delta(),
+    )))
 }

@@ -1,0 +1,262 @@
+//! End-to-end: `peg run --transport uds` (`docs/processes.md`, "UDS
+//! transport"). The same game gives the same result over Unix sockets as
+//! in process and over iceoryx2; learning games save the same value files;
+//! a malformed answer is refused, a dying agent fails the game with a
+//! clear error; nothing is left in the socket folder or in `/dev/shm`.
+//!
+//! Every test names its own game ids, so the tests run in parallel.
+
+use peg_tests::{assert_clean, peg, stderr};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Output;
+
+fn game_id(name: &str) -> String {
+    format!("u{}-{name}", std::process::id())
+}
+
+/// Nothing of `game` is left: no socket folder, no iceoryx2 files.
+fn assert_no_leftovers(game: &str) {
+    let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
+    assert!(dirs.is_empty(), "game {game} left {dirs:?}");
+    assert_clean(game);
+}
+
+fn json(o: &Output, what: &str) -> Value {
+    assert!(o.status.success(), "{what}: {}", stderr(o));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{what}: not JSON ({e})"))
+}
+
+/// The result without the fields that measure time.
+fn untimed(mut v: Value) -> Value {
+    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
+        a.as_object_mut().unwrap().remove("decision_us");
+    }
+    v
+}
+
+#[test]
+fn the_same_game_over_unix_sockets_in_process_and_iceoryx2() {
+    let dir = tempfile::tempdir().unwrap();
+    for (mode, seed) in [("pe", 1), ("pe", 2), ("pe", 3), ("single", 1)] {
+        let s = seed.to_string();
+        let base = ["run", "--mode", mode, "--seed", &s, "--json"];
+        let (gu, gi) = (
+            game_id(&format!("same-uds-{mode}-{seed}")),
+            game_id(&format!("same-iox-{mode}-{seed}")),
+        );
+        let over_uds = json(
+            &peg(
+                &[&base[..], &["--transport", "uds", "--game", &gu]].concat(),
+                dir.path(),
+            ),
+            "uds",
+        );
+        assert_no_leftovers(&gu);
+        let over_iox = json(
+            &peg(
+                &[&base[..], &["--transport", "iceoryx2", "--game", &gi]].concat(),
+                dir.path(),
+            ),
+            "iceoryx2",
+        );
+        assert_no_leftovers(&gi);
+        let inproc = json(
+            &peg(&[&base[..], &["--in-process"]].concat(), dir.path()),
+            "in process",
+        );
+        let what = format!("mode {mode} seed {seed}");
+        assert_eq!(
+            over_uds["trajectory_hash"], inproc["trajectory_hash"],
+            "{what}"
+        );
+        assert_eq!(
+            over_uds["trajectory_hash"], over_iox["trajectory_hash"],
+            "{what}"
+        );
+        assert_eq!(untimed(over_uds.clone()), untimed(inproc), "{what}");
+        for (role, a) in over_uds["agents"].as_object().unwrap() {
+            assert!(
+                a["decision_us"]["p50"].as_f64().unwrap() > 0.0,
+                "{what}: the {role} process reports its decision time: {a}"
+            );
+        }
+    }
+}
+
+#[test]
+fn learning_over_unix_sockets_saves_the_in_process_values() {
+    let dir = tempfile::tempdir().unwrap();
+    // Twice: from new values, then from the saved ones.
+    for round in 0..2 {
+        let game = game_id(&format!("learn-{round}"));
+        let u = json(
+            &peg(
+                &[
+                    "run",
+                    "--mode",
+                    "pe-learn",
+                    "--seed",
+                    "2",
+                    "--json",
+                    "--values",
+                    "vu",
+                    "--transport",
+                    "uds",
+                    "--game",
+                    &game,
+                ],
+                dir.path(),
+            ),
+            "uds",
+        );
+        assert_no_leftovers(&game);
+        let i = json(
+            &peg(
+                &[
+                    "run",
+                    "--mode",
+                    "pe-learn",
+                    "--seed",
+                    "2",
+                    "--json",
+                    "--values",
+                    "vi",
+                    "--in-process",
+                ],
+                dir.path(),
+            ),
+            "in process",
+        );
+        assert_eq!(u["trajectory_hash"], i["trajectory_hash"], "round {round}");
+        for f in ["evader.values", "pursuer.values"] {
+            let a = std::fs::read(dir.path().join("vu").join(f)).unwrap();
+            let b = std::fs::read(dir.path().join("vi").join(f)).unwrap();
+            assert!(a == b, "round {round}: {f} differs between the layouts");
+        }
+    }
+}
+
+#[test]
+fn a_malformed_answer_is_refused_and_the_game_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let game = game_id("garbage");
+    let agent = peg_tests::bin("peg-agent");
+    let cmd = format!("{} --garbage-at-tick 3", agent.display());
+    let r = json(
+        &peg(
+            &[
+                "run",
+                "--json",
+                "--transport",
+                "uds",
+                "--game",
+                &game,
+                "--evader-cmd",
+                &cmd,
+            ],
+            dir.path(),
+        ),
+        "garbage",
+    );
+    assert_no_leftovers(&game);
+    assert_eq!(r["agents"]["evader"]["rejected_moves"], 1, "{r}");
+    assert_eq!(r["agents"]["pursuer"]["rejected_moves"], 0, "{r}");
+}
+
+#[test]
+fn a_dying_agent_fails_the_game_and_bad_input_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let agent = peg_tests::bin("peg-agent");
+    // No restarts over sockets: the crash ends the game (exit 1).
+    let game = game_id("crash");
+    let cmd = format!("{} --crash-at-tick 4", agent.display());
+    let o = peg(
+        &[
+            "run",
+            "--transport",
+            "uds",
+            "--game",
+            &game,
+            "--pursuer-cmd",
+            &cmd,
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("pursuer"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("exit status: 3"), "{}", stderr(&o));
+    assert_no_leftovers(&game);
+
+    // A program that is no agent exits before it attaches (exit 2).
+    let game = game_id("false");
+    let o = peg(
+        &[
+            "run",
+            "--transport",
+            "uds",
+            "--game",
+            &game,
+            "--evader-cmd",
+            "/bin/false",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("exited (exit status: 1) before it attached"),
+        "{}",
+        stderr(&o)
+    );
+    assert_no_leftovers(&game);
+
+    for (args, says) in [
+        (
+            &["run", "--transport", "uds", "--in-process"][..],
+            "--transport uds",
+        ),
+        (&["run", "--transport", "tcp"][..], "--transport"),
+    ] {
+        let o = peg(args, dir.path());
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(o.stdout.is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn a_late_agent_stays_put_and_is_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("short.toml"),
+        "name = \"short\"\nmax_ticks = 12\n",
+    )
+    .unwrap();
+    let game = game_id("late");
+    // 500 ms against a 10 ms deadline: never in time, even on a loaded machine.
+    let slow = format!("{} --delay-ms 500", peg_tests::bin("peg-agent").display());
+    let v = json(
+        &peg(
+            &[
+                "run",
+                "short.toml",
+                "--json",
+                "--transport",
+                "uds",
+                "--game",
+                &game,
+                "--pursuer-cmd",
+                &slow,
+                "--deadline-ms",
+                "10",
+            ],
+            dir.path(),
+        ),
+        "late pursuer",
+    );
+    let p = &v["agents"]["pursuer"];
+    assert!(p["missed_deadlines"].as_u64().unwrap() > 0, "{p}");
+    assert_eq!(p["path_length"], 0, "a late agent never moves: {p}");
+    assert_eq!(v["agents"]["evader"]["missed_deadlines"], 0, "{v}");
+    assert_no_leftovers(&game);
+}
