@@ -7,6 +7,7 @@
 //! It must not contain model logic that belongs to world or agent.
 
 pub mod bench;
+mod child;
 pub mod game;
 pub mod learning;
 pub mod mcap_export;
@@ -15,6 +16,9 @@ pub mod referee;
 pub mod replay;
 pub mod result;
 pub mod snapshot;
+pub mod sweep;
+pub mod transport;
+pub mod uds;
 
 pub use game::{GameError, GameOptions, GameReport, InProcess, Observer, play};
 pub use referee::{Outcome, PlayerFault, Players, Proposal, Referee, RefereeError};

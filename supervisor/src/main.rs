@@ -10,6 +10,7 @@ mod render_cmd;
 mod replay_cmd;
 mod run_cmd;
 mod scenario_args;
+mod sweep_cmd;
 mod watch;
 
 use clap::{Parser, Subcommand};
@@ -30,6 +31,8 @@ enum Command {
     Learn(learn_cmd::LearnArgs),
     /// Decision latency, turn overhead and wall time, multi-process against in process.
     Bench(bench_cmd::BenchArgs),
+    /// Many in-process games over a grid of scenario settings and seeds, as CSV rows (resumable).
+    Sweep(sweep_cmd::SweepArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
     Render(render_cmd::RenderArgs),
     /// Re-render a recorded game (map.png, distance.png, game.gif), check it, export MCAP.
@@ -59,6 +62,7 @@ fn main() -> ExitCode {
         Command::Render(a) => render_cmd::run(a),
         Command::Bench(a) => bench_cmd::run(a),
         Command::Learn(a) => learn_cmd::run(a),
+        Command::Sweep(a) => sweep_cmd::run(a),
         Command::Replay(a) => replay_cmd::run(a),
         Command::Ctl(a) => ctl_cmd::run(a),
         Command::Fis(a) => fis_cmd::run(a),

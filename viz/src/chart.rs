@@ -477,6 +477,137 @@ pub fn latency_histogram(title: &str, subtitle: &str, groups: &[(&str, &[f64])])
     histogram_chart(&hist, 900, 520)
 }
 
+/// One row of an interval chart: a mean (or rate) and its confidence
+/// interval; `lo`/`hi` not finite when there is none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntervalRow {
+    pub label: String,
+    pub mean: f64,
+    pub lo: f64,
+    pub hi: f64,
+}
+
+/// A panel of an interval chart: one quantity, one row per group.
+#[derive(Debug, Clone, Default)]
+pub struct IntervalPanel {
+    pub title: String,
+    pub rows: Vec<IntervalRow>,
+    /// The axis range's ends (e.g. `(0, 1)` for rates); from the data when `None`.
+    pub range: Option<(f64, f64)>,
+}
+
+/// Height of one row of an interval panel, in pixels.
+const ROW_H: i32 = 18;
+
+/// Pixel height of `panel` drawn by [`draw_interval_panel`].
+pub fn interval_panel_height(panel: &IntervalPanel) -> i32 {
+    2 * GLYPH + 10 + ROW_H * panel.rows.len().max(1) as i32 + GLYPH + 16
+}
+
+/// Draws `panel` into the box `(x, y, w, _)`: the group labels on the left,
+/// a dot at each mean and a bar with end caps across its interval
+/// (a forest plot), the value axis under the rows.
+pub fn draw_interval_panel(
+    cv: &mut Canvas,
+    (x, y, w, _): (i32, i32, i32, i32),
+    panel: &IntervalPanel,
+) {
+    cv.text(x, y, &panel.title, 1, INK);
+    let top = y + GLYPH + 8;
+    let label_w = panel
+        .rows
+        .iter()
+        .map(|r| text_width(&r.label, 1))
+        .max()
+        .unwrap_or(0)
+        .min(w / 2);
+    let x0 = x + label_w + 10;
+    let pw = (x + w - x0 - 12).max(20);
+    let (mut lo, mut hi) = panel.range.unwrap_or((f64::MAX, f64::MIN));
+    if panel.range.is_none() {
+        for r in &panel.rows {
+            for v in [r.mean, r.lo, r.hi] {
+                if v.is_finite() {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        if lo > hi {
+            (lo, hi) = (0.0, 1.0);
+        }
+        let pad = ((hi - lo) * 0.05).max(if hi.abs() > 0.0 { hi.abs() * 0.02 } else { 0.5 });
+        (lo, hi) = (lo - pad, hi + pad);
+    }
+    let n = panel.rows.len().max(1) as i32;
+    let ph = ROW_H * n;
+    let px = |v: f64| x0 as f32 + ((v - lo) / (hi - lo).max(1e-12) * pw as f64) as f32;
+    cv.fill_rect(x0, top, pw, ph, WHITE);
+    let (xt, step) = ticks(lo, hi, (pw / 70).max(2) as usize, false);
+    for &v in &xt {
+        let p = px(v).round() as i32;
+        cv.fill_rect(p, top, 1, ph, GRID);
+        cv.fill_rect(p, top + ph, 1, 5, INK);
+        cv.text_centered(p, top + ph + 8, &tick_label(v, step), 1, INK);
+    }
+    cv.stroke_rect(x0 - 1, top - 1, pw + 2, ph + 2, 1, FRAME);
+    let ink = rgb(40, 90, 200);
+    for (i, r) in panel.rows.iter().enumerate() {
+        let cy = top + ROW_H * i as i32 + ROW_H / 2;
+        let mut label = r.label.clone();
+        while text_width(&label, 1) > label_w && label.chars().count() > 2 {
+            label.pop();
+            label.pop();
+            label.push('~');
+        }
+        cv.text_right(x0 - 8, cy - GLYPH / 2, &label, 1, INK);
+        if r.lo.is_finite() && r.hi.is_finite() {
+            let (a, b) = (px(r.lo), px(r.hi));
+            cv.thick_line(a, cy as f32, b, cy as f32, 2.0, ink);
+            for e in [a, b] {
+                cv.thick_line(e, cy as f32 - 4.0, e, cy as f32 + 4.0, 2.0, ink);
+            }
+        }
+        if r.mean.is_finite() {
+            draw_symbol(
+                cv,
+                Shape::Circle,
+                px(r.mean),
+                cy as f32,
+                3.5,
+                ink,
+                Some((INK, 1.0)),
+            );
+        }
+    }
+}
+
+/// A picture of interval panels, two columns, under a title and a subtitle
+/// (`peg sweep --summary`: mean and 95 % interval per group).
+pub fn interval_chart(title: &str, subtitle: &str, panels: &[IntervalPanel]) -> RgbImage {
+    let w = 1100i32;
+    let col_w = (w - 3 * MARGIN) / 2;
+    let head = 2 * GLYPH + 10 + GLYPH + 14;
+    let rows: Vec<&[IntervalPanel]> = panels.chunks(2).collect();
+    let heights: Vec<i32> = rows
+        .iter()
+        .map(|r| r.iter().map(interval_panel_height).max().unwrap_or(0) + 12)
+        .collect();
+    let h = MARGIN * 2 + head + heights.iter().sum::<i32>();
+    let mut cv = Canvas::new(w as u32, h.max(80) as u32, PAPER);
+    cv.text(MARGIN, MARGIN, title, 2, INK);
+    cv.text(MARGIN, MARGIN + 2 * GLYPH + 8, subtitle, 1, INK_SOFT);
+    let mut y = MARGIN + head;
+    for (r, ht) in rows.iter().zip(&heights) {
+        for (c, p) in r.iter().enumerate() {
+            let x = MARGIN + c as i32 * (col_w + MARGIN);
+            draw_interval_panel(&mut cv, (x, y, col_w, *ht), p);
+        }
+        y += ht;
+    }
+    cv.into_image()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -541,5 +672,31 @@ mod tests {
         assert_eq!(img.width(), 400);
         let img = latency_histogram("none", "", &[]);
         assert_eq!(img.height(), 520);
+    }
+    #[test]
+    fn interval_chart_draws_every_row() {
+        let panel = |title: &str| IntervalPanel {
+            title: title.into(),
+            rows: vec![
+                IntervalRow {
+                    label: "low".into(),
+                    mean: 0.4,
+                    lo: 0.2,
+                    hi: 0.6,
+                },
+                IntervalRow {
+                    label: "high".into(),
+                    mean: 0.7,
+                    lo: f64::NAN,
+                    hi: f64::NAN,
+                },
+            ],
+            range: Some((0.0, 1.0)),
+        };
+        let img = interval_chart("t", "s", &[panel("a"), panel("b"), panel("c")]);
+        assert_eq!(img.width(), 1100);
+        assert!(img.height() as i32 >= 2 * interval_panel_height(&panel("a")));
+        let ink = rgb(40, 90, 200);
+        assert!(img.pixels().any(|p| p.0 == [ink.0[0], ink.0[1], ink.0[2]]));
     }
 }

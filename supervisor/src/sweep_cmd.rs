@@ -1,0 +1,438 @@
+//! `peg sweep SWEEP.toml --out FILE.csv [--jobs N] [--summary]`: many
+//! in-process games over a grid of scenario settings and seeds, on every
+//! core, one CSV row per game, resumable (CONTRACT "Commands";
+//! `docs/sweeps.md`). The library part is `peg_supervisor::sweep`.
+//!
+//! Everything is checked before the results file is touched: the sweep
+//! file, every game's scenario and every terrain, so bad input exits 2 and
+//! leaves no file. Rows are appended whole and flushed one game at a time;
+//! a run that is killed leaves at most a torn last line, which the next run
+//! drops. `--summary` first plays the games still missing (none when the
+//! file is complete; `--no-run` plays nothing), then summarises.
+
+use anyhow::{Context, Result, bail};
+use peg_supervisor::sweep::{self, CsvOut, Game, Summary, Sweep, SweepError};
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// The sweep: a base scenario, seeds and a grid of scenario keys (see docs/sweeps.md).
+    #[arg(value_name = "SWEEP.toml")]
+    pub sweep: PathBuf,
+    /// The results file, one row per game; games already in it are skipped.
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: PathBuf,
+    /// Games played at once, one per thread (default: the available cores).
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Take the heights from a DEM file (.asc, .tif/.tiff, .png), for every game.
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
+    /// Then print mean, sd and 95 % confidence interval per group, and write a chart.
+    #[arg(long)]
+    pub summary: bool,
+    /// With --summary: group by these columns (default: every swept key, and `run`).
+    #[arg(
+        long,
+        value_name = "COLUMN,...",
+        value_delimiter = ',',
+        requires = "summary"
+    )]
+    pub by: Vec<String>,
+    /// With --summary: print the summary as JSON on stdout.
+    #[arg(long, requires = "summary")]
+    pub json: bool,
+    /// With --summary: the chart (default: FILE.summary.png beside the CSV).
+    #[arg(long, value_name = "FILE.png", requires = "summary")]
+    pub chart: Option<PathBuf>,
+    /// With --summary: summarise the rows already in the CSV, play nothing.
+    #[arg(long, requires = "summary")]
+    pub no_run: bool,
+}
+
+pub fn run(args: SweepArgs) -> Result<ExitCode> {
+    let jobs = match args.jobs {
+        Some(0) => bail!("--jobs: must be at least 1"),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let sweep = Sweep::load(&args.sweep, args.dem.as_deref())?;
+    let header = sweep.header();
+    let games = sweep.games();
+    let out_name = args.out.display().to_string();
+    let existing = sweep::read_csv(&args.out, &header)?;
+    if existing.torn {
+        eprintln!(
+            "note: {out_name}: dropped a torn last line (a run that was stopped); its game plays again"
+        );
+    }
+    let pending: Vec<&Game> = games
+        .iter()
+        .filter(|g| g.keys.iter().any(|k| !existing.keys.contains(k)))
+        .collect();
+    // With --json, stdout is the summary alone.
+    let say = |s: &str| {
+        if args.json {
+            eprintln!("{s}");
+        } else {
+            println!("{s}");
+        }
+    };
+
+    let mut failed = 0usize;
+    if args.no_run {
+        if !existing.has_header {
+            bail!("--no-run: {out_name} holds no results of this sweep yet");
+        }
+    } else if pending.is_empty() {
+        say(&format!(
+            "{}: all {} games already in {out_name}",
+            sweep.file,
+            games.len()
+        ));
+    } else {
+        failed = play(&sweep, &pending, jobs, &args.out, &header, &existing, &say)?;
+    }
+
+    if args.summary {
+        summary(&sweep, &games, &args, &header)?;
+    }
+    Ok(if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Plays `pending` on `jobs` threads, appending their rows; returns how
+/// many games failed (reported on stderr, left out of the file).
+fn play(
+    sweep: &Sweep,
+    pending: &[&Game],
+    jobs: usize,
+    out: &Path,
+    header: &[String],
+    existing: &sweep::Existing,
+    say: &dyn Fn(&str),
+) -> Result<usize> {
+    let total = sweep.points.len() * sweep.seeds.len();
+    let before = total - pending.len();
+    let started = Instant::now();
+    // Every terrain is built (and so checked) before the file is touched.
+    let terrains = sweep.prepare_terrains(pending, jobs)?;
+    let mut csv = CsvOut::open(out, header, existing)?;
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new(pending.len() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} games  {per_sec}  ETA {eta}  [{elapsed_precise}]",
+        ) {
+            b.set_style(style);
+        }
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let mut write_error: Option<SweepError> = None;
+    let mut failures: Vec<SweepError> = Vec::new();
+    let mut played = 0usize;
+    sweep::run_parallel(
+        pending,
+        jobs,
+        |g| sweep.play(g, &terrains),
+        |i, r| {
+            let g = pending[i];
+            match r {
+                Ok(results) => {
+                    let rows: Vec<Vec<String>> = results
+                        .iter()
+                        .enumerate()
+                        .filter(|(run, _)| {
+                            g.keys.get(*run).is_some_and(|k| !existing.keys.contains(k))
+                        })
+                        .map(|(run, res)| sweep.row(g, run, res))
+                        .collect();
+                    if let Err(e) = csv.append(&rows) {
+                        write_error = Some(e);
+                        return false;
+                    }
+                    played += 1;
+                }
+                Err(e) => {
+                    bar.suspend(|| eprintln!("error: {e}"));
+                    failures.push(e);
+                }
+            }
+            bar.inc(1);
+            true
+        },
+    );
+    bar.finish_and_clear();
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    csv.sync()?;
+    let secs = started.elapsed().as_secs_f64();
+    let mut line = format!(
+        "{}: {total} games, {before} already in {}; played {played} in {secs:.1} s ({:.2} games/s, {jobs} job{})",
+        sweep.file,
+        out.display(),
+        played as f64 / secs.max(1e-9),
+        if jobs == 1 { "" } else { "s" }
+    );
+    if terrains.shared() > 0 {
+        let _ = write!(
+            line,
+            ", {} shared terrain{}",
+            terrains.shared(),
+            plural(terrains.shared())
+        );
+    }
+    say(&line);
+    if !failures.is_empty() {
+        eprintln!(
+            "{} game{} failed and {} not in {}; running the sweep again retries them",
+            failures.len(),
+            plural(failures.len()),
+            if failures.len() == 1 { "is" } else { "are" },
+            out.display()
+        );
+    }
+    Ok(failures.len())
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+/// `--summary`: the rows of this sweep's games, grouped, as a table (or
+/// JSON) and a chart.
+fn summary(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> Result<()> {
+    let out_name = args.out.display().to_string();
+    let ex = sweep::read_csv(&args.out, header)?;
+    // Rows in the sweep's own order (the file is in completion order), one per key.
+    let mut order: HashMap<&str, usize> = HashMap::new();
+    for g in games {
+        for k in &g.keys {
+            let n = order.len();
+            order.entry(k.as_str()).or_insert(n);
+        }
+    }
+    let mut rows: Vec<(usize, &csv::StringRecord)> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    let mut foreign = 0usize;
+    for r in &ex.rows {
+        let key = r.get(0).unwrap_or_default();
+        match order.get(key) {
+            Some(&i) if seen.insert(i) => rows.push((i, r)),
+            Some(_) => {}
+            None => foreign += 1,
+        }
+    }
+    if foreign > 0 {
+        eprintln!(
+            "note: {out_name}: {foreign} row{} of games not in this sweep (another grid, or a changed base scenario?) left out of the summary",
+            plural(foreign)
+        );
+    }
+    rows.sort_by_key(|(i, _)| *i);
+    let rows: Vec<csv::StringRecord> = rows.into_iter().map(|(_, r)| r.clone()).collect();
+    let by: Vec<String> = if args.by.is_empty() {
+        let mut by: Vec<String> = sweep.params.clone();
+        if sweep.runs.is_some() {
+            by.push("run".into());
+        }
+        by
+    } else {
+        args.by.clone()
+    };
+    let s = sweep::summarise(header, &rows, &by)?;
+    let chart_path = args.chart.clone().unwrap_or_else(|| {
+        let stem = args
+            .out
+            .file_stem()
+            .map_or_else(|| "sweep".into(), |s| s.to_string_lossy().into_owned());
+        args.out.with_file_name(format!("{stem}.summary.png"))
+    });
+    let png = peg_viz::encode_png(&chart(sweep, &s, rows.len()))?;
+    let (dir, name) = split_path(&chart_path)?;
+    crate::output::write_all_atomically(&dir, &[(&name, &png)])?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        eprintln!("wrote {}", chart_path.display());
+    } else {
+        print!("{}", table(sweep, &s, rows.len()));
+        println!("wrote {}", chart_path.display());
+    }
+    Ok(())
+}
+
+fn split_path(p: &Path) -> Result<(PathBuf, String)> {
+    let name = p
+        .file_name()
+        .with_context(|| format!("--chart {}: not a file name", p.display()))?
+        .to_string_lossy()
+        .into_owned();
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    Ok((dir, name))
+}
+
+fn group_label(by: &[String], values: &[String]) -> String {
+    if by.is_empty() {
+        return "all games".into();
+    }
+    by.iter()
+        .zip(values)
+        .map(|(k, v)| format!("{k}={}", if v.is_empty() { "(base)" } else { v }))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn num(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.3}"))
+}
+
+fn interval(ci: Option<[f64; 2]>) -> String {
+    ci.map_or_else(|| "-".into(), |[a, b]| format!("[{a:.3}, {b:.3}]"))
+}
+
+/// The summary as text: one block per group, a line per result column.
+fn table(sweep: &Sweep, s: &Summary, rows: usize) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: {rows} rows in {} group{}{}; mean, sd and 95 % CI (Student t); rates with Wilson 95 % CI",
+        sweep.file,
+        s.groups.len(),
+        plural(s.groups.len()),
+        if s.by.is_empty() {
+            String::new()
+        } else {
+            format!(" by {}", s.by.join(", "))
+        }
+    );
+    for g in &s.groups {
+        let _ = writeln!(out, "\n{} ({} rows)", group_label(&s.by, &g.values), g.n);
+        let _ = writeln!(
+            out,
+            "  {:<28} {:>5} {:>12} {:>12}  95 % CI",
+            "column", "n", "mean", "sd"
+        );
+        for r in &g.rates {
+            let _ = writeln!(
+                out,
+                "  {:<28} {:>5} {:>12} {:>12}  {}",
+                r.column,
+                r.n,
+                num(r.rate),
+                format!("({} of {})", r.k, r.n),
+                interval(r.ci95)
+            );
+        }
+        for st in &g.stats {
+            let _ = writeln!(
+                out,
+                "  {:<28} {:>5} {:>12} {:>12}  {}",
+                st.column,
+                st.n,
+                num(st.mean),
+                num(st.sd),
+                interval(st.ci95)
+            );
+        }
+    }
+    out
+}
+
+/// The chart: capture and arrival rates, ticks, and each agent's path
+/// length and violations, one row per group with its 95 % interval.
+fn chart(sweep: &Sweep, s: &Summary, rows: usize) -> image::RgbImage {
+    use peg_viz::chart::{IntervalPanel, IntervalRow};
+    let mut panels = Vec::new();
+    let label = |g: &sweep::GroupSummary| {
+        if s.by.is_empty() {
+            "all games".to_string()
+        } else {
+            g.values
+                .iter()
+                .map(|v| if v.is_empty() { "(base)" } else { v.as_str() })
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    };
+    let pursuit = sweep
+        .roles
+        .contains(&peg_world::scenario::AgentRole::Pursuer);
+    let mut rates = vec![("outcome=reached", "arrival rate (outcome reached)")];
+    if pursuit {
+        rates.insert(0, ("outcome=captured", "capture rate"));
+    }
+    for (col, title) in rates {
+        panels.push(IntervalPanel {
+            title: title.into(),
+            range: Some((0.0, 1.0)),
+            rows: s
+                .groups
+                .iter()
+                .map(|g| {
+                    let r = g.rate(col);
+                    let ci = r.and_then(|r| r.ci95);
+                    IntervalRow {
+                        label: label(g),
+                        mean: r.and_then(|r| r.rate).unwrap_or(f64::NAN),
+                        lo: ci.map_or(f64::NAN, |c| c[0]),
+                        hi: ci.map_or(f64::NAN, |c| c[1]),
+                    }
+                })
+                .collect(),
+        });
+    }
+    let mut stats = vec![("ticks".to_string(), "ticks".to_string())];
+    for r in &sweep.roles {
+        stats.push((
+            format!("{}.path_length", r.name()),
+            format!("{} path length (moves)", r.name()),
+        ));
+        stats.push((
+            format!("{}.violations", r.name()),
+            format!("{} violations", r.name()),
+        ));
+    }
+    for (col, title) in stats {
+        panels.push(IntervalPanel {
+            title,
+            range: None,
+            rows: s
+                .groups
+                .iter()
+                .map(|g| {
+                    let st = g.stat(&col);
+                    let ci = st.and_then(|s| s.ci95);
+                    IntervalRow {
+                        label: label(g),
+                        mean: st.and_then(|s| s.mean).unwrap_or(f64::NAN),
+                        lo: ci.map_or(f64::NAN, |c| c[0]),
+                        hi: ci.map_or(f64::NAN, |c| c[1]),
+                    }
+                })
+                .collect(),
+        });
+    }
+    let by = if s.by.is_empty() {
+        "all games in one group".to_string()
+    } else {
+        format!("groups by {}", s.by.join(", "))
+    };
+    peg_viz::chart::interval_chart(
+        &format!("{}: {rows} rows, {} groups", sweep.file, s.groups.len()),
+        &format!("{by}; dots are means (rates), bars 95 % intervals (Student t; Wilson)"),
+        &panels,
+    )
+}
