@@ -51,6 +51,16 @@ pub fn finish_msg(tick: u32, position: Cell, seq: u64) -> ObsMsg {
     }
 }
 
+/// The STOP message: the game is over, the agent exits.
+pub fn stop_msg() -> ObsMsg {
+    ObsMsg {
+        protocol: shm::PROTOCOL,
+        kind: obs_kind::STOP,
+        seq: u64::MAX,
+        ..ObsMsg::default()
+    }
+}
+
 /// The observation a DECIDE message carries.
 pub fn observation(m: &ObsMsg) -> Result<Observation, SchemaError> {
     shm::check_protocol(m.protocol)?;

@@ -20,23 +20,24 @@
 //! sends its learner back (`learned/<role>`), and the supervisor checks and
 //! saves it like the in-process learners (`learning::save`).
 
-use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
+use crate::game::{GameError, Host, Timing};
 use crate::learning;
 use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
 use crate::result::{EventKind, EventRecord};
+use crate::transport::{self, ProcessHost, agent_err};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use peg_agent::{AgentConfig, AgentState, Observation, wire};
+use peg_agent::{AgentState, Observation, wire};
 use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
-use peg_learner::{Learner, Rates, values};
+use peg_learner::{Learner, Rates};
 use peg_world::scenario::AgentRole;
 use peg_world::shm::{
-    self, GameState, MoveMsg, ObsMsg, SchemaError, move_kind, obs_kind, outcome_code, services,
-    world_event,
+    self, GameState, MoveMsg, ObsMsg, SchemaError, TerrainHeader, move_kind, outcome_code,
+    services, world_event,
 };
 use peg_world::{Cell, Scenario, Terrain};
 use std::io::{BufRead, BufReader, Write};
@@ -139,7 +140,8 @@ impl Commands {
         argv
     }
 
-    fn agent(&self, role: AgentRole) -> &[String] {
+    /// The command line of `role`'s agent.
+    pub(crate) fn agent(&self, role: AgentRole) -> &[String] {
         match role {
             AgentRole::Rover => &self.rover,
             AgentRole::Evader => &self.evader,
@@ -211,18 +213,33 @@ pub struct Status {
     pub processes: Vec<ProcessInfo>,
 }
 
+/// A child process of the game (either host): its role, command line
+/// and exit status once reaped.
 #[derive(Debug)]
-struct Proc {
-    role: String,
-    cmd: String,
-    child: Child,
-    exited: Option<ExitStatus>,
+pub(crate) struct Proc {
+    pub(crate) role: String,
+    pub(crate) cmd: String,
+    pub(crate) child: Child,
+    pub(crate) exited: Option<ExitStatus>,
     /// When [`Proc::poll`] first saw it gone.
-    exited_at: Option<Instant>,
+    pub(crate) exited_at: Option<Instant>,
 }
 
 impl Proc {
-    fn poll(&mut self) -> Option<ExitStatus> {
+    /// Starts `argv` with `extra` appended as the process of `role`
+    /// ([`crate::child::spawn`]).
+    pub(crate) fn spawn(role: &str, argv: &[String], extra: &[&str]) -> Result<Proc, ProcessError> {
+        let (child, cmd) = crate::child::spawn(role, argv, extra)?;
+        Ok(Proc {
+            role: role.to_string(),
+            cmd,
+            child,
+            exited: None,
+            exited_at: None,
+        })
+    }
+
+    pub(crate) fn poll(&mut self) -> Option<ExitStatus> {
         if self.exited.is_none() {
             self.exited = self.child.try_wait().ok().flatten();
             if self.exited.is_some() {
@@ -230,6 +247,65 @@ impl Proc {
             }
         }
         self.exited
+    }
+
+    /// SIGTERM, for a child still attaching (it listens to no stop
+    /// message yet): it stops at its next wait slice.
+    pub(crate) fn terminate(&mut self) {
+        if self.poll().is_none() {
+            // SAFETY: signalling our own, not yet reaped, child.
+            unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
+        }
+    }
+
+    /// Kills it unless it is gone already, and reaps it.
+    pub(crate) fn kill(&mut self) {
+        if self.poll().is_none() {
+            let _ = self.child.kill();
+            self.exited = self.child.wait().ok();
+        }
+    }
+
+    /// [`ProcessError::AttachTimeout`] for this process.
+    pub(crate) fn attach_timeout(&self, timeout: Duration) -> ProcessError {
+        ProcessError::AttachTimeout {
+            role: self.role.clone(),
+            cmd: self.cmd.clone(),
+            ms: timeout.as_millis() as u64,
+        }
+    }
+
+    /// [`ProcessError::Exited`] (before it attached) for this process.
+    pub(crate) fn exited_early(&self, status: ExitStatus) -> ProcessError {
+        ProcessError::Exited {
+            role: self.role.clone(),
+            cmd: self.cmd.clone(),
+            status: status.to_string(),
+        }
+    }
+
+    /// Checks the protocol of its hello `m`.
+    pub(crate) fn check_hello(&self, m: &MoveMsg) -> Result<(), ProcessError> {
+        shm::check_protocol(m.protocol).map_err(|source| ProcessError::Protocol {
+            role: self.role.clone(),
+            cmd: self.cmd.clone(),
+            version: shm::version_str(&m.version),
+            source,
+        })
+    }
+}
+
+/// Waits up to `grace` for `procs` to exit, then kills and reaps the rest.
+pub(crate) fn reap_within(mut procs: Vec<&mut Proc>, grace: Duration) {
+    let until = Instant::now() + grace;
+    while Instant::now() < until && procs.iter_mut().any(|p| p.poll().is_none()) {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for p in procs {
+        if p.poll().is_none() {
+            tracing::warn!(role = %p.role, "did not stop in time: killed");
+            p.kill();
+        }
     }
 }
 
@@ -356,10 +432,20 @@ pub struct TurnStats {
     /// was checked, and until every agent's hello.
     pub world_ready: Duration,
     pub started: Duration,
-    /// [`play_multi`]: the game loop (learned values included), and the
+    /// [`crate::transport::play_with`]: the game loop (learned values included), and the
     /// stop (stop messages, reaping, removing the domain).
     pub played: Duration,
     pub stopped: Duration,
+}
+
+impl TurnStats {
+    /// A turn all of whose answers came in time: its time, and its
+    /// overhead over `slowest_ns`, the slowest agent's own decision time.
+    pub(crate) fn record_turn(&mut self, turn: Duration, slowest_ns: u64) {
+        self.turn.record(turn);
+        self.overhead
+            .record(turn.saturating_sub(Duration::from_nanos(slowest_ns)));
+    }
 }
 
 /// The multi-process host. Field order is drop order: ports, then the
@@ -442,289 +528,15 @@ impl MultiProcess {
         MultiProcess::start_with(scenario, terrain, launch, &[])
     }
 
-    /// [`MultiProcess::start`] for a learning game: each role in
-    /// `learners` starts from those values, the others from new ones.
-    pub fn start_with(
-        scenario: &Scenario,
-        terrain: &Terrain,
-        launch: &Launch,
-        learners: &[(AgentRole, Learner)],
-    ) -> Result<MultiProcess, ProcessError> {
-        let t0 = Instant::now();
-        let domain = Domain::under(&launch.game, &launch.base)?;
-        for g in peg_ipc::clean_stale_games(&launch.base) {
-            tracing::info!(game = %g, "cleaned up after a killed game");
-        }
-        let lock = domain.claim()?;
-        let scenario_path = domain.root().join("scenario.toml");
-        std::fs::write(&scenario_path, portable(scenario).to_toml()).map_err(|source| {
-            ProcessError::Io {
-                path: scenario_path.clone(),
-                source,
-            }
-        })?;
-        let node = domain.node("supervisor")?;
-        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
-            .listener_builder()
-            .create()
-            .map_err(|e| iox("supervisor listener")(&e))?;
-        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| iox("world notifier")(&e))?;
-        let commit = services::commit(&node, &domain)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| iox("commit publisher")(&e))?;
-        let terrain_sub = services::terrain(&node, &domain)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| iox("terrain subscriber")(&e))?;
-        let agents = scenario
-            .game_agents()
-            .map_err(|(field, message)| GameError::Scenario {
-                label: "scenario".into(),
-                field,
-                message,
-            })?;
-        let status = Arc::new(Mutex::new(Status {
-            game: launch.game.clone(),
-            tick: 0,
-            processes: vec![ProcessInfo {
-                role: "supervisor".into(),
-                pid: std::process::id(),
-                state: "starting".into(),
-            }],
-        }));
-        let requests = Arc::new(Mutex::new(Vec::new()));
-        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone(), requests.clone())?;
-        let mut host = MultiProcess {
-            seats: Vec::new(),
-            wake,
-            world,
-            commit,
-            procs: Vec::new(),
-            status,
-            ctl: Some(ctl),
-            seq: 0,
-            deadline: launch.deadline,
-            spin: launch.spin,
-            stats: TurnStats::default(),
-            identity: String::new(),
-            finish_timeout: launch.attach_timeout,
-            restart: launch.restart,
-            requests,
-            events: Vec::new(),
-            world_argv: launch.commands.world.clone(),
-            world_args: Vec::new(),
-            digest: String::new(),
-            last_commit: None,
-            world_restarts: 0,
-            node: None,
-            domain,
-            _lock: lock,
-        };
-
-        // The world, and right after it the agents, which attach while the
-        // world builds its terrain (the start-up runs in parallel).
-        let scenario_arg = scenario_path.display().to_string();
-        host.world_args = ["--game", &launch.game, "--scenario", &scenario_arg]
-            .map(String::from)
-            .to_vec();
-        let world_args = host.world_args.clone();
-        let world_args: Vec<&str> = world_args.iter().map(String::as_str).collect();
-        host.spawn("world", &launch.commands.world, &world_args)?;
-        let attach_deadline = Instant::now() + launch.attach_timeout;
-        // Our own digest while the world builds its terrain.
-        let ours = terrain.view().digest();
-        host.digest = ours.clone();
-        if scenario.mode.learns() {
-            host.identity = learning::identity(scenario, &ours);
-        }
-
-        for a in &agents {
-            let role = a.role.name();
-            let obs = services::obs(&node, &host.domain, role)?
-                .publisher_builder()
-                .create()
-                .map_err(|e| iox("observation publisher")(&e))?;
-            let obs_ready = services::event(&node, &host.domain, &shm::obs_service(role))?
-                .notifier_builder()
-                .create()
-                .map_err(|e| iox("observation notifier")(&e))?;
-            let moves = services::moves(&node, &host.domain, role)?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("move subscriber")(&e))?;
-            let mut start_learner = None;
-            let learn = match AgentConfig::from_scenario(scenario, a.role)
-                .and_then(|cfg| Some((cfg.learning?, cfg)))
-            {
-                Some((rates, cfg)) => {
-                    // The learner the in-process agent would start from.
-                    let learner = learners
-                        .iter()
-                        .find(|(r, _)| *r == a.role)
-                        .map(|(_, l)| l.clone())
-                        .or_else(|| cfg.new_learner())
-                        .expect("a learning agent has a learner");
-                    start_learner = Some(learner.clone());
-                    let start = values::encode(&learner, &host.identity, role).map_err(|e| {
-                        GameError::Scenario {
-                            label: "scenario".into(),
-                            field: "name".into(),
-                            message: e.to_string(),
-                        }
-                    })?;
-                    Some(LearnSeat {
-                        values: services::values(&node, &host.domain, &shm::values_service(role))?
-                            .publisher_builder()
-                            .initial_max_slice_len(start.len())
-                            .max_loaned_samples(1)
-                            .create()
-                            .map_err(|e| iox("values publisher")(&e))?,
-                        learned: services::values(
-                            &node,
-                            &host.domain,
-                            &shm::learned_service(role),
-                        )?
-                        .subscriber_builder()
-                        .create()
-                        .map_err(|e| iox("learned subscriber")(&e))?,
-                        rates,
-                        start,
-                        received: None,
-                        done: None,
-                    })
-                }
-                None => None,
-            };
-            let proc = host.spawn(
-                role,
-                launch.commands.agent(a.role),
-                &["--game", &launch.game, "--role", role],
-            )?;
-            host.seats.push(Seat {
-                role: a.role,
-                obs,
-                obs_ready,
-                moves,
-                proc,
-                timing: Timing::default(),
-                answer: None,
-                learn,
-                argv: launch.commands.agent(a.role).to_vec(),
-                state: AgentState::initial(start_learner),
-                sent: Vec::with_capacity(SENT_KEPT),
-                refused: None,
-                missed_in_row: 0,
-                restarts: 0,
-                crashes: 0,
-                restore: None,
-            });
-        }
-        // The world's terrain, checked; then the agents' hellos.
-        wait_attach(
-            &host.wake,
-            &mut host.procs,
-            0,
-            attach_deadline,
-            launch.attach_timeout,
-            || terrain_sub.has_samples().unwrap_or(false),
-        )?;
-        let sample = terrain_sub
-            .receive()
-            .map_err(|e| iox("terrain receive")(&e))?
-            .expect("has_samples said so");
-        shm::check_protocol(sample.user_header().protocol)?;
-        let theirs = sample.user_header().digest_str().to_string();
-        if theirs != ours {
-            return Err(ProcessError::TerrainMismatch {
-                world: theirs,
-                ours,
-            });
-        }
-        drop(sample);
-        drop(terrain_sub);
-        host.set_state(0, "running");
-        host.stats.world_ready = t0.elapsed();
-        for i in 0..host.seats.len() {
-            let proc = host.seats[i].proc;
-            let mut hello = None;
-            let moves = &host.seats[i].moves;
-            let mut bad = None;
-            let ready = || {
-                while let Ok(Some(m)) = moves.receive() {
-                    if m.kind == move_kind::HELLO {
-                        hello = Some(*m);
-                    } else {
-                        bad = Some(*m);
-                    }
-                }
-                hello.is_some() || bad.is_some()
-            };
-            wait_attach(
-                &host.wake,
-                &mut host.procs,
-                proc,
-                attach_deadline,
-                launch.attach_timeout,
-                ready,
-            )?;
-            let p = &host.procs[proc];
-            let m = hello.or(bad).expect("ready means a message");
-            if let Err(source) = shm::check_protocol(m.protocol) {
-                return Err(ProcessError::Protocol {
-                    role: p.role.clone(),
-                    cmd: p.cmd.clone(),
-                    version: shm::version_str(&m.version),
-                    source,
-                });
-            }
-            host.stats
-                .attach
-                .push((host.seats[i].role, Duration::from_nanos(m.decision_ns)));
-            let seat = &host.seats[i];
-            if let Some(l) = &seat.learn {
-                // Its start values, before its first observation.
-                l.values
-                    .loan_slice_uninit(l.start.len())
-                    .map_err(|e| iox("values loan")(&e))?
-                    .write_from_slice(&l.start)
-                    .send()
-                    .map_err(|e| iox("values send")(&e))?;
-                seat.obs_ready
-                    .notify()
-                    .map_err(|e| iox("observation notify")(&e))?;
-            }
-            host.set_state(proc, "running");
-        }
-        host.set_state_supervisor("running");
-        host.node = Some(node);
-        host.stats.started = t0.elapsed();
-        tracing::debug!(
-            world_ms = host.stats.world_ready.as_secs_f64() * 1e3,
-            all_ms = host.stats.started.as_secs_f64() * 1e3,
-            "processes started"
-        );
-        Ok(host)
-    }
-
     fn spawn(
         &mut self,
         role: &str,
         argv: &[String],
         extra: &[&str],
     ) -> Result<usize, ProcessError> {
-        let (child, cmd_line) = crate::child::spawn(role, argv, extra)?;
-        let pid = child.id();
-        self.procs.push(Proc {
-            role: role.to_string(),
-            cmd: cmd_line,
-            child,
-            exited: None,
-            exited_at: None,
-        });
+        let proc = Proc::spawn(role, argv, extra)?;
+        let pid = proc.child.id();
+        self.procs.push(proc);
         self.status
             .lock()
             .expect("status lock")
@@ -779,11 +591,7 @@ impl MultiProcess {
             );
         }
         // Make sure it is gone and reaped, then free its ports.
-        let p = &mut self.procs[old];
-        if p.poll().is_none() {
-            let _ = p.child.kill();
-            p.exited = p.child.wait().ok();
-        }
+        self.procs[old].kill();
         if let Some(node) = &self.node {
             let c = node.try_cleanup_dead_nodes();
             tracing::debug!(
@@ -887,11 +695,7 @@ impl MultiProcess {
     fn restart_world(&mut self, why: &str) -> Result<(), ProcessError> {
         self.world_restarts += 1;
         tracing::warn!(why, restarts = self.world_restarts, "restarting the world");
-        let p = &mut self.procs[0];
-        if p.poll().is_none() {
-            let _ = p.child.kill();
-            p.exited = p.child.wait().ok();
-        }
+        self.procs[0].kill();
         let node = self.node.as_ref().expect("a running game has its node");
         node.try_cleanup_dead_nodes();
         let terrain_sub = services::terrain(node, &self.domain)?
@@ -909,28 +713,14 @@ impl MultiProcess {
             .processes
             .swap_remove(1);
         debug_assert_eq!(new, self.procs.len());
-        let deadline = Instant::now() + self.finish_timeout;
-        let launch_timeout = self.finish_timeout;
-        wait_attach(
+        let header = world_terrain(
             &self.wake,
             &mut self.procs,
-            0,
-            deadline,
-            launch_timeout,
-            || terrain_sub.has_samples().unwrap_or(false),
+            Instant::now() + self.finish_timeout,
+            self.finish_timeout,
+            &terrain_sub,
         )?;
-        let sample = terrain_sub
-            .receive()
-            .map_err(|e| iox("terrain receive")(&e))?
-            .expect("has_samples said so");
-        let theirs = sample.user_header().digest_str().to_string();
-        if theirs != self.digest {
-            return Err(ProcessError::TerrainMismatch {
-                world: theirs,
-                ours: self.digest.clone(),
-            });
-        }
-        drop(sample);
+        same_terrain(header.digest_str(), &self.digest)?;
         if let Some(st) = self.last_commit {
             self.send_commit(st);
         }
@@ -1013,35 +803,257 @@ impl MultiProcess {
         self.status.lock().expect("status lock").processes[0].state = state.to_string();
     }
 
+    /// The processes and their states (what `peg ctl status` shows).
+    pub fn status(&self) -> Status {
+        self.status.lock().expect("status lock").clone()
+    }
+}
+
+/// `start_with` is [`MultiProcess::start`] for a learning game: each role
+/// in `learners` starts from those values, the others from new ones.
+impl ProcessHost for MultiProcess {
+    fn start_with(
+        scenario: &Scenario,
+        terrain: &Terrain,
+        launch: &Launch,
+        learners: &[(AgentRole, Learner)],
+    ) -> Result<MultiProcess, ProcessError> {
+        let t0 = Instant::now();
+        let domain = Domain::under(&launch.game, &launch.base)?;
+        for g in peg_ipc::clean_stale_games(&launch.base) {
+            tracing::info!(game = %g, "cleaned up after a killed game");
+        }
+        let lock = domain.claim()?;
+        let scenario_path = domain.root().join("scenario.toml");
+        std::fs::write(&scenario_path, portable(scenario).to_toml()).map_err(|source| {
+            ProcessError::Io {
+                path: scenario_path.clone(),
+                source,
+            }
+        })?;
+        let node = domain.node("supervisor")?;
+        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
+            .listener_builder()
+            .create()
+            .map_err(|e| iox("supervisor listener")(&e))?;
+        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| iox("world notifier")(&e))?;
+        let commit = services::commit(&node, &domain)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| iox("commit publisher")(&e))?;
+        let terrain_sub = services::terrain(&node, &domain)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| iox("terrain subscriber")(&e))?;
+        let agents = transport::game_agents(scenario)?;
+        let status = Arc::new(Mutex::new(Status {
+            game: launch.game.clone(),
+            tick: 0,
+            processes: vec![ProcessInfo {
+                role: "supervisor".into(),
+                pid: std::process::id(),
+                state: "starting".into(),
+            }],
+        }));
+        let requests = Arc::new(Mutex::new(Vec::new()));
+        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone(), requests.clone())?;
+        let mut host = MultiProcess {
+            seats: Vec::new(),
+            wake,
+            world,
+            commit,
+            procs: Vec::new(),
+            status,
+            ctl: Some(ctl),
+            seq: 0,
+            deadline: launch.deadline,
+            spin: launch.spin,
+            stats: TurnStats::default(),
+            identity: String::new(),
+            finish_timeout: launch.attach_timeout,
+            restart: launch.restart,
+            requests,
+            events: Vec::new(),
+            world_argv: launch.commands.world.clone(),
+            world_args: Vec::new(),
+            digest: String::new(),
+            last_commit: None,
+            world_restarts: 0,
+            node: None,
+            domain,
+            _lock: lock,
+        };
+
+        // The world, and right after it the agents, which attach while the
+        // world builds its terrain (the start-up runs in parallel).
+        let scenario_arg = scenario_path.display().to_string();
+        host.world_args = ["--game", &launch.game, "--scenario", &scenario_arg]
+            .map(String::from)
+            .to_vec();
+        let world_args = host.world_args.clone();
+        let world_args: Vec<&str> = world_args.iter().map(String::as_str).collect();
+        host.spawn("world", &launch.commands.world, &world_args)?;
+        let attach_deadline = Instant::now() + launch.attach_timeout;
+        // Our own digest while the world builds its terrain.
+        let ours = terrain.view().digest();
+        host.digest = ours.clone();
+        if scenario.mode.learns() {
+            host.identity = learning::identity(scenario, &ours);
+        }
+
+        for a in &agents {
+            let role = a.role.name();
+            let obs = services::obs(&node, &host.domain, role)?
+                .publisher_builder()
+                .create()
+                .map_err(|e| iox("observation publisher")(&e))?;
+            let obs_ready = services::event(&node, &host.domain, &shm::obs_service(role))?
+                .notifier_builder()
+                .create()
+                .map_err(|e| iox("observation notifier")(&e))?;
+            let moves = services::moves(&node, &host.domain, role)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("move subscriber")(&e))?;
+            let mut start_learner = None;
+            let learn = match transport::start_values(scenario, a.role, learners, &host.identity)? {
+                Some((rates, learner, start)) => {
+                    start_learner = Some(learner);
+                    Some(LearnSeat {
+                        values: services::values(&node, &host.domain, &shm::values_service(role))?
+                            .publisher_builder()
+                            .initial_max_slice_len(start.len())
+                            .max_loaned_samples(1)
+                            .create()
+                            .map_err(|e| iox("values publisher")(&e))?,
+                        learned: services::values(
+                            &node,
+                            &host.domain,
+                            &shm::learned_service(role),
+                        )?
+                        .subscriber_builder()
+                        .create()
+                        .map_err(|e| iox("learned subscriber")(&e))?,
+                        rates,
+                        start,
+                        received: None,
+                        done: None,
+                    })
+                }
+                None => None,
+            };
+            let proc = host.spawn(
+                role,
+                launch.commands.agent(a.role),
+                &["--game", &launch.game, "--role", role],
+            )?;
+            host.seats.push(Seat {
+                role: a.role,
+                obs,
+                obs_ready,
+                moves,
+                proc,
+                timing: Timing::default(),
+                answer: None,
+                learn,
+                argv: launch.commands.agent(a.role).to_vec(),
+                state: AgentState::initial(start_learner),
+                sent: Vec::with_capacity(SENT_KEPT),
+                refused: None,
+                missed_in_row: 0,
+                restarts: 0,
+                crashes: 0,
+                restore: None,
+            });
+        }
+        // The world's terrain, checked; then the agents' hellos.
+        let header = world_terrain(
+            &host.wake,
+            &mut host.procs,
+            attach_deadline,
+            launch.attach_timeout,
+            &terrain_sub,
+        )?;
+        drop(terrain_sub);
+        shm::check_protocol(header.protocol)?;
+        same_terrain(header.digest_str(), &ours)?;
+        host.set_state(0, "running");
+        host.stats.world_ready = t0.elapsed();
+        for i in 0..host.seats.len() {
+            let proc = host.seats[i].proc;
+            let mut hello = None;
+            let moves = &host.seats[i].moves;
+            let mut bad = None;
+            let ready = || {
+                while let Ok(Some(m)) = moves.receive() {
+                    if m.kind == move_kind::HELLO {
+                        hello = Some(*m);
+                    } else {
+                        bad = Some(*m);
+                    }
+                }
+                hello.is_some() || bad.is_some()
+            };
+            wait_attach(
+                &host.wake,
+                &mut host.procs,
+                proc,
+                attach_deadline,
+                launch.attach_timeout,
+                ready,
+            )?;
+            let m = hello.or(bad).expect("ready means a message");
+            host.procs[proc].check_hello(&m)?;
+            host.stats
+                .attach
+                .push((host.seats[i].role, Duration::from_nanos(m.decision_ns)));
+            let seat = &host.seats[i];
+            if let Some(l) = &seat.learn {
+                // Its start values, before its first observation.
+                l.values
+                    .loan_slice_uninit(l.start.len())
+                    .map_err(|e| iox("values loan")(&e))?
+                    .write_from_slice(&l.start)
+                    .send()
+                    .map_err(|e| iox("values send")(&e))?;
+                seat.obs_ready
+                    .notify()
+                    .map_err(|e| iox("observation notify")(&e))?;
+            }
+            host.set_state(proc, "running");
+        }
+        host.set_state_supervisor("running");
+        host.node = Some(node);
+        host.stats.started = t0.elapsed();
+        tracing::debug!(
+            world_ms = host.stats.world_ready.as_secs_f64() * 1e3,
+            all_ms = host.stats.started.as_secs_f64() * 1e3,
+            "processes started"
+        );
+        Ok(host)
+    }
+
     /// Turn and overhead times so far.
-    pub fn stats(&self) -> &TurnStats {
+    fn stats(&self) -> &TurnStats {
         &self.stats
     }
 
     /// The decision times `role`'s process reported so far (for the benchmark).
-    pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
+    fn timing(&self, role: AgentRole) -> Option<&Timing> {
         self.seats
             .iter()
             .find(|s| s.role == role)
             .map(|s| &s.timing)
     }
 
-    /// The processes and their states (what `peg ctl status` shows).
-    pub fn status(&self) -> Status {
-        self.status.lock().expect("status lock").clone()
-    }
-
     /// Stops every process: a stop message first, SIGKILL after `grace`;
     /// every child is reaped.
-    pub fn shutdown(&mut self, grace: Duration) {
+    fn shutdown(&mut self, grace: Duration) {
         for s in &self.seats {
-            let stop = ObsMsg {
-                protocol: shm::PROTOCOL,
-                kind: obs_kind::STOP,
-                seq: u64::MAX,
-                ..ObsMsg::default()
-            };
-            let _ = s.obs.send_copy(stop);
+            let _ = s.obs.send_copy(wire::stop_msg());
             let _ = s.obs_ready.notify();
         }
         let _ = self
@@ -1060,22 +1072,11 @@ impl MultiProcess {
                 .collect()
         };
         for (p, starting) in self.procs.iter_mut().zip(starting) {
-            if starting && p.poll().is_none() {
-                // SAFETY: signalling our own, not yet reaped, child.
-                unsafe { libc::kill(p.child.id() as libc::pid_t, libc::SIGTERM) };
+            if starting {
+                p.terminate();
             }
         }
-        let until = Instant::now() + grace;
-        while Instant::now() < until && self.procs.iter_mut().any(|p| p.poll().is_none()) {
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        for p in &mut self.procs {
-            if p.poll().is_none() {
-                tracing::warn!(role = %p.role, "did not stop in time: killed");
-                let _ = p.child.kill();
-                p.exited = p.child.wait().ok();
-            }
-        }
+        reap_within(self.procs.iter_mut().collect(), grace);
         let statuses: Vec<String> = self
             .procs
             .iter()
@@ -1115,26 +1116,42 @@ fn wait_attach(
     })?;
     match got {
         Waited::Ready => Ok(()),
-        Waited::TimedOut => {
-            let p = &procs[proc];
-            Err(ProcessError::AttachTimeout {
-                role: p.role.clone(),
-                cmd: p.cmd.clone(),
-                ms: timeout.as_millis() as u64,
-            })
-        }
+        Waited::TimedOut => Err(procs[proc].attach_timeout(timeout)),
         Waited::Stopped => match dead {
-            Some((i, st)) => {
-                let p = &procs[i];
-                Err(ProcessError::Exited {
-                    role: p.role.clone(),
-                    cmd: p.cmd.clone(),
-                    status: st.to_string(),
-                })
-            }
+            Some((i, st)) => Err(procs[i].exited_early(st)),
             None => Err(ProcessError::Interrupted),
         },
     }
+}
+
+/// Waits for the world's terrain sample on `sub` (the world is process 0)
+/// and returns its header.
+fn world_terrain(
+    wake: &Listener<ipc::Service>,
+    procs: &mut [Proc],
+    deadline: Instant,
+    timeout: Duration,
+    sub: &Subscriber<ipc::Service, [u8], TerrainHeader>,
+) -> Result<TerrainHeader, ProcessError> {
+    wait_attach(wake, procs, 0, deadline, timeout, || {
+        sub.has_samples().unwrap_or(false)
+    })?;
+    let sample = sub
+        .receive()
+        .map_err(|e| iox("terrain receive")(&e))?
+        .expect("has_samples said so");
+    Ok(*sample.user_header())
+}
+
+/// The world's terrain digest `theirs` is the supervisor's own, `ours`.
+fn same_terrain(theirs: &str, ours: &str) -> Result<(), ProcessError> {
+    if theirs != ours {
+        return Err(ProcessError::TerrainMismatch {
+            world: theirs.to_string(),
+            ours: ours.to_string(),
+        });
+    }
+    Ok(())
 }
 
 impl Drop for MultiProcess {
@@ -1270,17 +1287,10 @@ impl Players for MultiProcess {
                     s.missed_in_row = 0;
                     Err(PlayerFault::Refused(why))
                 }
-                (Some(m), None) => match wire::answer(&m) {
-                    Ok(a) => {
+                (Some(m), None) => match transport::proposal(&m, &mut s.timing, &mut slowest) {
+                    Ok(p) => {
                         s.missed_in_row = 0;
-                        slowest = slowest.max(a.decision_ns);
-                        s.timing.record(Duration::from_nanos(a.decision_ns.max(1)));
-                        Ok(Proposal {
-                            target: a.target,
-                            kind: a.kind,
-                            violations: a.violations,
-                            delay_high: a.delay_high,
-                        })
+                        Ok(p)
                     }
                     // `drain` keeps readable answers only.
                     Err(_) => Err(PlayerFault::Refused(Rejection::Malformed)),
@@ -1325,10 +1335,7 @@ impl Players for MultiProcess {
             }
         }
         if all_in && all_in_time {
-            self.stats.turn.record(turn);
-            self.stats
-                .overhead
-                .record(turn.saturating_sub(Duration::from_nanos(slowest)));
+            self.stats.record_turn(turn, slowest);
         }
         out
     }
@@ -1343,11 +1350,7 @@ impl Host for MultiProcess {
     }
 
     fn decision_us(&self, role: AgentRole) -> DecisionUs {
-        self.seats
-            .iter()
-            .find(|s| s.role == role)
-            .map(|s| s.timing.summary())
-            .unwrap_or_default()
+        self.timing(role).map(Timing::summary).unwrap_or_default()
     }
 
     fn finish(&mut self, positions: &[(AgentRole, Cell)]) -> Result<(), GameError> {
@@ -1357,10 +1360,6 @@ impl Host for MultiProcess {
         self.seq += 1;
         let seq = self.seq;
         let tick = self.status.lock().expect("status lock").tick;
-        let agent_err = |role: AgentRole, message: String| GameError::Agent {
-            role: role.name().to_string(),
-            message,
-        };
         for (role, pos) in positions {
             let Some(s) = self
                 .seats
@@ -1404,7 +1403,6 @@ impl Host for MultiProcess {
         );
         for s in &mut self.seats {
             let Some(l) = &mut s.learn else { continue };
-            let role = s.role.name();
             let Some(bytes) = l.received.take() else {
                 let p = &mut self.procs[s.proc];
                 let why = match (p.poll(), &waited) {
@@ -1417,11 +1415,7 @@ impl Host for MultiProcess {
                 };
                 return Err(agent_err(s.role, why));
             };
-            let label = Path::new(&shm::learned_service(role)).to_path_buf();
-            let learner = values::decode(&bytes, &label)
-                .and_then(|f| values::check(f, &label, &self.identity, role, l.rates))
-                .map_err(|e| agent_err(s.role, e.to_string()))?;
-            l.done = Some(learner);
+            l.done = Some(transport::learned(&bytes, s.role, &self.identity, l.rates)?);
         }
         Ok(())
     }
@@ -1467,34 +1461,6 @@ impl Host for MultiProcess {
         self.last_commit = Some(st);
         self.status.lock().expect("status lock").tick = tick.tick;
         Ok(())
-    }
-}
-
-/// Plays a whole game in the multi-process layout: the same loop as
-/// [`crate::game::play`], over a [`MultiProcess`] host. Returns the report
-/// and the turn times.
-pub fn play_multi(
-    scenario: &Scenario,
-    terrain: &Terrain,
-    label: &str,
-    opts: &GameOptions,
-    launch: &Launch,
-) -> Result<(GameReport, TurnStats), ProcessError> {
-    let view = terrain.view();
-    let referee = referee_for(scenario, view, label)?;
-    let mut host = MultiProcess::start_with(scenario, terrain, launch, &opts.learners)?;
-    let t = Instant::now();
-    let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
-    let mut stats = host.stats().clone();
-    stats.played = t.elapsed();
-    let t = Instant::now();
-    host.shutdown(Duration::from_secs(2));
-    drop(host);
-    stats.stopped = t.elapsed();
-    match report {
-        Ok(r) => Ok((r, stats)),
-        Err(_) if peg_ipc::stop_requested() => Err(ProcessError::Interrupted),
-        Err(e) => Err(e.into()),
     }
 }
 

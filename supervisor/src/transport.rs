@@ -1,15 +1,23 @@
 //! Which transport a multi-process game runs over (`--transport`):
 //! iceoryx2 shared memory ([`MultiProcess`], the default) or Unix domain
-//! sockets ([`UdsHost`]). Both hosts play the same turns through
-//! [`crate::game::play_on`], so a game gives the same result over either.
+//! sockets ([`UdsHost`]). Both hosts implement [`ProcessHost`] and play the
+//! same turns through [`crate::game::play_on`] ([`play_with`]), so a game
+//! gives the same result over either. What both hosts do alike lives here
+//! too: their learning agents' start values and learned values, an answer
+//! turned into a proposal; their child processes are
+//! [`crate::processes::Proc`]s.
 
-use crate::game::{GameOptions, GameReport, Host, Timing};
-use crate::processes::{self, Launch, MultiProcess, ProcessError, TurnStats};
-use crate::uds::{self, UdsHost};
-use peg_learner::Learner;
-use peg_world::scenario::AgentRole;
+use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
+use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats};
+use crate::referee::Proposal;
+use crate::uds::UdsHost;
+use peg_agent::{AgentConfig, wire};
+use peg_learner::{Learner, Rates, values};
+use peg_world::scenario::{AgentRole, GameAgent};
+use peg_world::shm::{self, MoveMsg, SchemaError};
 use peg_world::{Scenario, Terrain};
-use std::time::Duration;
+use std::path::Path;
+use std::time::{Duration, Instant};
 
 /// A transport between the supervisor and the agent processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -28,8 +36,13 @@ impl Transport {
     }
 }
 
-/// What the benchmark needs of a multi-process host besides [`Host`].
+/// A multi-process host: what [`play_with`] and the benchmark need of it
+/// besides [`Host`].
 pub trait ProcessHost: Host + Sized {
+    /// Starts the scenario's processes and waits until all are attached
+    /// (see the host's module doc). `terrain` is the supervisor's own
+    /// build of the scenario's terrain. Each role in `learners` (learning
+    /// modes) starts from those values, the others from new ones.
     fn start_with(
         scenario: &Scenario,
         terrain: &Terrain,
@@ -38,50 +51,11 @@ pub trait ProcessHost: Host + Sized {
     ) -> Result<Self, ProcessError>;
     /// Turn, overhead and attach times so far.
     fn stats(&self) -> &TurnStats;
-    /// The decision times `role`'s process reported.
+    /// The decision times `role`'s process reported so far.
     fn timing(&self, role: AgentRole) -> Option<&Timing>;
-    /// Stops and reaps every process.
+    /// Stops every process: a stop message first, SIGKILL after `grace`;
+    /// every child is reaped.
     fn shutdown(&mut self, grace: Duration);
-}
-
-impl ProcessHost for MultiProcess {
-    fn start_with(
-        scenario: &Scenario,
-        terrain: &Terrain,
-        launch: &Launch,
-        learners: &[(AgentRole, Learner)],
-    ) -> Result<Self, ProcessError> {
-        MultiProcess::start_with(scenario, terrain, launch, learners)
-    }
-    fn stats(&self) -> &TurnStats {
-        MultiProcess::stats(self)
-    }
-    fn timing(&self, role: AgentRole) -> Option<&Timing> {
-        MultiProcess::timing(self, role)
-    }
-    fn shutdown(&mut self, grace: Duration) {
-        MultiProcess::shutdown(self, grace)
-    }
-}
-
-impl ProcessHost for UdsHost {
-    fn start_with(
-        scenario: &Scenario,
-        terrain: &Terrain,
-        launch: &Launch,
-        learners: &[(AgentRole, Learner)],
-    ) -> Result<Self, ProcessError> {
-        UdsHost::start_with(scenario, terrain, launch, learners)
-    }
-    fn stats(&self) -> &TurnStats {
-        UdsHost::stats(self)
-    }
-    fn timing(&self, role: AgentRole) -> Option<&Timing> {
-        UdsHost::timing(self, role)
-    }
-    fn shutdown(&mut self, grace: Duration) {
-        UdsHost::shutdown(self, grace)
-    }
 }
 
 /// Plays a whole game one process per agent over `transport`.
@@ -94,7 +68,122 @@ pub fn play(
     launch: &Launch,
 ) -> Result<(GameReport, TurnStats), ProcessError> {
     match transport {
-        Transport::Iceoryx2 => processes::play_multi(scenario, terrain, label, opts, launch),
-        Transport::Uds => uds::play_uds(scenario, terrain, label, opts, launch),
+        Transport::Iceoryx2 => play_with::<MultiProcess>(scenario, terrain, label, opts, launch),
+        Transport::Uds => play_with::<UdsHost>(scenario, terrain, label, opts, launch),
     }
+}
+
+/// Plays a whole game over the host `H`: the same loop as
+/// [`crate::game::play`]. Returns the report and the turn times.
+pub fn play_with<H: ProcessHost>(
+    scenario: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    opts: &GameOptions,
+    launch: &Launch,
+) -> Result<(GameReport, TurnStats), ProcessError> {
+    let view = terrain.view();
+    let referee = referee_for(scenario, view, label)?;
+    let mut host = H::start_with(scenario, terrain, launch, &opts.learners)?;
+    let t = Instant::now();
+    let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
+    let mut stats = host.stats().clone();
+    stats.played = t.elapsed();
+    let t = Instant::now();
+    host.shutdown(Duration::from_secs(2));
+    drop(host);
+    stats.stopped = t.elapsed();
+    match report {
+        Ok(r) => Ok((r, stats)),
+        Err(_) if peg_ipc::stop_requested() => Err(ProcessError::Interrupted),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// The scenario's agents, in the order the hosts seat them.
+pub(crate) fn game_agents(scenario: &Scenario) -> Result<Vec<GameAgent>, GameError> {
+    scenario
+        .game_agents()
+        .map_err(|(field, message)| GameError::Scenario {
+            label: "scenario".into(),
+            field,
+            message,
+        })
+}
+
+/// A problem with the scenario's name field (its learning identity).
+pub(crate) fn scenario_err(message: String) -> GameError {
+    GameError::Scenario {
+        label: "scenario".into(),
+        field: "name".into(),
+        message,
+    }
+}
+
+/// A game error of `role`'s agent.
+pub(crate) fn agent_err(role: AgentRole, message: String) -> GameError {
+    GameError::Agent {
+        role: role.name().to_string(),
+        message,
+    }
+}
+
+/// A learning agent's start, or `None` for an agent that does not learn:
+/// its rates, the learner the in-process agent would start from (the one
+/// in `learners`, else new values from its own stream) and that learner's
+/// value file bytes under `identity`.
+pub(crate) fn start_values(
+    scenario: &Scenario,
+    role: AgentRole,
+    learners: &[(AgentRole, Learner)],
+    identity: &str,
+) -> Result<Option<(Rates, Learner, Vec<u8>)>, GameError> {
+    let Some((rates, cfg)) =
+        AgentConfig::from_scenario(scenario, role).and_then(|cfg| Some((cfg.learning?, cfg)))
+    else {
+        return Ok(None);
+    };
+    let name = role.name();
+    let learner = learners
+        .iter()
+        .find(|(r, _)| *r == role)
+        .map(|(_, l)| l.clone())
+        .or_else(|| cfg.new_learner())
+        .ok_or_else(|| scenario_err(format!("the {name} has no learner")))?;
+    let start =
+        values::encode(&learner, identity, name).map_err(|e| scenario_err(e.to_string()))?;
+    Ok(Some((rates, learner, start)))
+}
+
+/// The learner in the value file bytes `role`'s agent sent back at the
+/// game's end, checked against `identity` and `rates`.
+pub(crate) fn learned(
+    bytes: &[u8],
+    role: AgentRole,
+    identity: &str,
+    rates: Rates,
+) -> Result<Learner, GameError> {
+    let name = role.name();
+    let label = Path::new(&shm::learned_service(name)).to_path_buf();
+    values::decode(bytes, &label)
+        .and_then(|f| values::check(f, &label, identity, name, rates))
+        .map_err(|e| agent_err(role, e.to_string()))
+}
+
+/// The referee's proposal in the answer `m`; its decision time goes into
+/// `timing` and raises `slowest` (ns) to it.
+pub(crate) fn proposal(
+    m: &MoveMsg,
+    timing: &mut Timing,
+    slowest: &mut u64,
+) -> Result<Proposal, SchemaError> {
+    let a = wire::answer(m)?;
+    *slowest = (*slowest).max(a.decision_ns);
+    timing.record(Duration::from_nanos(a.decision_ns.max(1)));
+    Ok(Proposal {
+        target: a.target,
+        kind: a.kind,
+        violations: a.violations,
+        delay_high: a.delay_high,
+    })
 }

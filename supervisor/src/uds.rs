@@ -18,31 +18,29 @@
 //! ends the game with an error: there are no restarts over this transport,
 //! and no `peg ctl` channel.
 
-use crate::child;
-use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
+use crate::game::{GameError, Host, Timing};
 use crate::learning;
-use crate::processes::{Launch, ProcessError, TurnStats, portable};
+use crate::processes::{Launch, Proc, ProcessError, TurnStats, portable, reap_within};
 use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
-use peg_agent::{AgentConfig, Observation, wire};
+use crate::transport::{self, ProcessHost, agent_err, scenario_err};
+use peg_agent::{Observation, wire};
 use peg_ipc::uds::{self as ipc_uds, FrameError, Framed, SocketDir};
-use peg_learner::{Learner, Rates, values};
+use peg_learner::{Learner, Rates};
 use peg_world::scenario::AgentRole;
-use peg_world::shm::{self, MoveMsg, ObsMsg, TerrainHeader, move_kind, obs_kind};
+use peg_world::shm::{self, MoveMsg, TerrainHeader, move_kind};
 use peg_world::uds::{self, TerrainHello, ToAgent, ToSupervisor};
 use peg_world::{Cell, Scenario, Terrain};
 use std::os::unix::net::UnixListener;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ExitStatus};
+use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
 /// One agent: its process, its socket and its numbers.
 struct Seat {
     role: AgentRole,
-    cmd: String,
+    proc: Proc,
     socket: PathBuf,
-    child: Child,
-    exited: Option<ExitStatus>,
     /// `None` before the attach and once the agent is lost.
     link: Option<Framed>,
     timing: Timing,
@@ -53,10 +51,7 @@ struct Seat {
 
 impl Seat {
     fn poll(&mut self) -> Option<ExitStatus> {
-        if self.exited.is_none() {
-            self.exited = self.child.try_wait().ok().flatten();
-        }
-        self.exited
+        self.proc.poll()
     }
 
     /// Why the agent's socket closed: its exit status once it is reaped
@@ -66,7 +61,7 @@ impl Seat {
         while self.poll().is_none() && Instant::now() < until {
             std::thread::sleep(Duration::from_millis(1));
         }
-        match self.exited {
+        match self.proc.exited {
             Some(st) => format!("process exited ({st})"),
             None => "closed its socket".into(),
         }
@@ -134,22 +129,6 @@ impl std::fmt::Debug for UdsHost {
     }
 }
 
-fn agent_cmd(launch: &Launch, role: AgentRole) -> &[String] {
-    match role {
-        AgentRole::Rover => &launch.commands.rover,
-        AgentRole::Evader => &launch.commands.evader,
-        AgentRole::Pursuer => &launch.commands.pursuer,
-    }
-}
-
-fn scenario_err(message: String) -> GameError {
-    GameError::Scenario {
-        label: "scenario".into(),
-        field: "name".into(),
-        message,
-    }
-}
-
 impl UdsHost {
     /// Starts the scenario's agents and waits until all are attached (see
     /// the module doc). `terrain` is the supervisor's build of the
@@ -162,9 +141,16 @@ impl UdsHost {
         UdsHost::start_with(scenario, terrain, launch, &[])
     }
 
-    /// [`UdsHost::start`] for a learning game: each role in `learners`
-    /// starts from those values, the others from new ones.
-    pub fn start_with(
+    /// The socket folder of this game.
+    pub fn socket_dir(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+/// `start_with` is [`UdsHost::start`] for a learning game: each role in
+/// `learners` starts from those values, the others from new ones.
+impl ProcessHost for UdsHost {
+    fn start_with(
         scenario: &Scenario,
         terrain: &Terrain,
         launch: &Launch,
@@ -172,13 +158,7 @@ impl UdsHost {
     ) -> Result<UdsHost, ProcessError> {
         let t0 = Instant::now();
         let dir = SocketDir::create(&launch.game, Path::new(ipc_uds::SOCKET_BASE))?;
-        let agents = scenario
-            .game_agents()
-            .map_err(|(field, message)| GameError::Scenario {
-                label: "scenario".into(),
-                field,
-                message,
-            })?;
+        let agents = transport::game_agents(scenario)?;
         let view = terrain.view();
         let ours = view.digest();
         // The terrain bytes, once for every agent, laid out as in shared memory.
@@ -219,32 +199,18 @@ impl UdsHost {
         let mut listeners: Vec<UnixListener> = Vec::new();
         for a in &agents {
             let role = a.role.name();
-            let learn = match AgentConfig::from_scenario(scenario, a.role)
-                .and_then(|cfg| Some((cfg.learning?, cfg)))
-            {
-                Some((rates, cfg)) => {
-                    // The learner the in-process agent would start from.
-                    let learner = learners
-                        .iter()
-                        .find(|(r, _)| *r == a.role)
-                        .map(|(_, l)| l.clone())
-                        .or_else(|| cfg.new_learner())
-                        .ok_or_else(|| scenario_err(format!("the {role} has no learner")))?;
-                    let start = values::encode(&learner, &host.identity, role)
-                        .map_err(|e| scenario_err(e.to_string()))?;
-                    Some(LearnSeat {
-                        rates,
-                        start,
-                        done: None,
-                    })
-                }
-                None => None,
-            };
+            let learn = transport::start_values(scenario, a.role, learners, &host.identity)?.map(
+                |(rates, _, start)| LearnSeat {
+                    rates,
+                    start,
+                    done: None,
+                },
+            );
             let (listener, socket) = host.dir.listen(role)?;
             let path = socket.display().to_string();
-            let (child, cmd) = child::spawn(
+            let proc = Proc::spawn(
                 role,
-                agent_cmd(launch, a.role),
+                launch.commands.agent(a.role),
                 &[
                     "--game",
                     &launch.game,
@@ -259,10 +225,8 @@ impl UdsHost {
             listeners.push(listener);
             host.seats.push(Seat {
                 role: a.role,
-                cmd,
+                proc,
                 socket,
-                child,
-                exited: None,
                 link: None,
                 timing: Timing::default(),
                 learn,
@@ -296,30 +260,16 @@ impl UdsHost {
             let (link, m) = match got {
                 Ok(x) => x,
                 Err(AttachFail::Timeout) => {
-                    return Err(ProcessError::AttachTimeout {
-                        role,
-                        cmd: seat.cmd.clone(),
-                        ms: launch.attach_timeout.as_millis() as u64,
-                    });
+                    return Err(seat.proc.attach_timeout(launch.attach_timeout));
                 }
                 Err(AttachFail::Frame(FrameError::Stopped)) => {
                     return Err(ProcessError::Interrupted);
                 }
-                Err(AttachFail::Exited(st)) => {
-                    return Err(ProcessError::Exited {
-                        role,
-                        cmd: seat.cmd.clone(),
-                        status: st.to_string(),
-                    });
-                }
+                Err(AttachFail::Exited(st)) => return Err(seat.proc.exited_early(st)),
                 Err(AttachFail::Frame(FrameError::Closed)) => {
                     let why = seat.closed();
-                    return Err(match seat.exited {
-                        Some(st) => ProcessError::Exited {
-                            role,
-                            cmd: seat.cmd.clone(),
-                            status: st.to_string(),
-                        },
+                    return Err(match seat.proc.exited {
+                        Some(st) => seat.proc.exited_early(st),
                         None => ProcessError::Io {
                             path: seat.socket.clone(),
                             source: std::io::Error::other(format!("the {role} {why}")),
@@ -337,19 +287,12 @@ impl UdsHost {
                         path: seat.socket.clone(),
                         source: std::io::Error::other(format!(
                             "the {role} process `{}`: {why}",
-                            seat.cmd
+                            seat.proc.cmd
                         )),
                     });
                 }
             };
-            if let Err(source) = shm::check_protocol(m.protocol) {
-                return Err(ProcessError::Protocol {
-                    role,
-                    cmd: seat.cmd.clone(),
-                    version: shm::version_str(&m.version),
-                    source,
-                });
-            }
+            seat.proc.check_hello(&m)?;
             host.stats
                 .attach
                 .push((seat.role, Duration::from_nanos(m.decision_ns)));
@@ -374,56 +317,37 @@ impl UdsHost {
     }
 
     /// Turn and overhead times so far.
-    pub fn stats(&self) -> &TurnStats {
+    fn stats(&self) -> &TurnStats {
         &self.stats
     }
 
     /// The decision times `role`'s process reported so far.
-    pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
+    fn timing(&self, role: AgentRole) -> Option<&Timing> {
         self.seats
             .iter()
             .find(|s| s.role == role)
             .map(|s| &s.timing)
     }
 
-    /// The socket folder of this game.
-    pub fn socket_dir(&self) -> &Path {
-        self.dir.path()
-    }
-
-    /// Stops every process: a STOP message first, SIGKILL after `grace`;
-    /// every child is reaped and the sockets closed.
-    pub fn shutdown(&mut self, grace: Duration) {
+    /// A STOP message first, SIGKILL after `grace`; every child is reaped
+    /// and the sockets closed.
+    fn shutdown(&mut self, grace: Duration) {
         if self.stopped {
             return;
         }
         self.stopped = true;
-        let stop = ObsMsg {
-            protocol: shm::PROTOCOL,
-            kind: obs_kind::STOP,
-            seq: u64::MAX,
-            ..ObsMsg::default()
-        };
+        let stop = wire::stop_msg();
         let soon = Instant::now() + Duration::from_millis(100);
         for s in &mut self.seats {
             if let Some(link) = &mut s.link {
                 let _ = link.send_with(soon, |o| uds::encode_into(&ToAgent::Obs(stop), o));
-            } else if s.poll().is_none() {
+            } else {
                 // Not attached: it listens to no message yet.
-                // SAFETY: signalling our own, not yet reaped, child.
-                unsafe { libc::kill(s.child.id() as libc::pid_t, libc::SIGTERM) };
+                s.proc.terminate();
             }
         }
-        let until = Instant::now() + grace;
-        while Instant::now() < until && self.seats.iter_mut().any(|s| s.poll().is_none()) {
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        reap_within(self.seats.iter_mut().map(|s| &mut s.proc).collect(), grace);
         for s in &mut self.seats {
-            if s.poll().is_none() {
-                tracing::warn!(role = s.role.name(), "did not stop in time: killed");
-                let _ = s.child.kill();
-                s.exited = s.child.wait().ok();
-            }
             s.link = None;
         }
     }
@@ -554,17 +478,8 @@ impl Players for UdsHost {
         for &(i, _) in &idx {
             let s = &mut self.seats[i];
             let answer = match s.answer.take() {
-                Some(Ok(m)) => match wire::answer(&m) {
-                    Ok(a) => {
-                        slowest = slowest.max(a.decision_ns);
-                        s.timing.record(Duration::from_nanos(a.decision_ns.max(1)));
-                        Ok(Proposal {
-                            target: a.target,
-                            kind: a.kind,
-                            violations: a.violations,
-                            delay_high: a.delay_high,
-                        })
-                    }
+                Some(Ok(m)) => match transport::proposal(&m, &mut s.timing, &mut slowest) {
+                    Ok(p) => Ok(p),
                     Err(e) => {
                         tracing::warn!(role = s.role.name(), error = %e, "bad answer refused");
                         Err(PlayerFault::Refused(Rejection::Malformed))
@@ -577,10 +492,7 @@ impl Players for UdsHost {
             out.push(answer);
         }
         if all_in {
-            self.stats.turn.record(turn);
-            self.stats
-                .overhead
-                .record(turn.saturating_sub(Duration::from_nanos(slowest)));
+            self.stats.record_turn(turn, slowest);
         }
         out
     }
@@ -603,10 +515,6 @@ impl Host for UdsHost {
         self.seq += 1;
         let seq = self.seq;
         let deadline = Instant::now() + self.finish_timeout;
-        let agent_err = |role: AgentRole, message: String| GameError::Agent {
-            role: role.name().to_string(),
-            message,
-        };
         for (role, pos) in positions {
             let Some(s) = self
                 .seats
@@ -661,13 +569,8 @@ impl Host for UdsHost {
                     }
                 }
             };
-            let name = role.name();
-            let label = Path::new(&shm::learned_service(name)).to_path_buf();
             let l = s.learn.as_mut().expect("a learning seat");
-            let learner = values::decode(&bytes, &label)
-                .and_then(|f| values::check(f, &label, &self.identity, name, l.rates))
-                .map_err(|e| agent_err(role, e.to_string()))?;
-            l.done = Some(learner);
+            l.done = Some(transport::learned(&bytes, role, &self.identity, l.rates)?);
         }
         Ok(())
     }
@@ -677,32 +580,5 @@ impl Host for UdsHost {
             .iter()
             .filter_map(|s| Some((s.role, s.learn.as_ref()?.done.clone()?)))
             .collect()
-    }
-}
-
-/// Plays a whole game over Unix sockets: the same loop as
-/// [`crate::processes::play_multi`], over a [`UdsHost`].
-pub fn play_uds(
-    scenario: &Scenario,
-    terrain: &Terrain,
-    label: &str,
-    opts: &GameOptions,
-    launch: &Launch,
-) -> Result<(GameReport, TurnStats), ProcessError> {
-    let view = terrain.view();
-    let referee = referee_for(scenario, view, label)?;
-    let mut host = UdsHost::start_with(scenario, terrain, launch, &opts.learners)?;
-    let t = Instant::now();
-    let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
-    let mut stats = host.stats().clone();
-    stats.played = t.elapsed();
-    let t = Instant::now();
-    host.shutdown(Duration::from_secs(2));
-    drop(host);
-    stats.stopped = t.elapsed();
-    match report {
-        Ok(r) => Ok((r, stats)),
-        Err(_) if peg_ipc::stop_requested() => Err(ProcessError::Interrupted),
-        Err(e) => Err(e.into()),
     }
 }

@@ -58,7 +58,38 @@ pub fn assert_clean(game: &str) {
 /// The JSON a successful command printed; panics with its stderr otherwise.
 pub fn json(o: &Output, what: &str) -> Value {
     assert!(o.status.success(), "{what}: {}", stderr(o));
-    serde_json::from_slice(&o.stdout).expect("JSON result")
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("{what}: not JSON ({e}): {}", stdout(o)))
+}
+
+/// A game id unique to this test process and `name`.
+pub fn game_id(name: &str) -> String {
+    format!("t{}-{name}", std::process::id())
+}
+
+/// The `peg-agent` beside the tests with the options `extra`, as a
+/// `--*-cmd` value.
+pub fn agent_cmd(extra: &str) -> String {
+    format!("{} {extra}", bin("peg-agent").display())
+}
+
+/// A game result without the fields that measure time.
+pub fn untimed(mut v: Value) -> Value {
+    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
+        a.as_object_mut().unwrap().remove("decision_us");
+    }
+    v
+}
+
+/// A game result without times, restart counts and events (what must
+/// equal an uninterrupted twin's, or another layout's).
+pub fn comparable(v: Value) -> Value {
+    let mut v = untimed(v);
+    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
+        a.as_object_mut().unwrap().remove("restarts");
+    }
+    v.as_object_mut().unwrap().remove("events");
+    v
 }
 
 /// `peg ctl --game ID status --json`, or `None` before the game answers.

@@ -6,39 +6,15 @@
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::{assert_clean, bin, peg, stderr};
+use peg_tests::{assert_clean, bin, game_id, json, peg, stderr, untimed};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The modes whose layouts must agree.
 const MODES: &[&str] = &["single", "single-learn", "pe", "pe-learn"];
 const SEEDS: &[u64] = &[1, 2, 3];
-
-/// A game id unique to this test process and `name`.
-fn game_id(name: &str) -> String {
-    format!("t{}-{name}", std::process::id())
-}
-
-/// Asserts that nothing of game `game` remains (`/dev/shm/peg<h>_*`, its domain folder).
-fn json(o: &Output, what: &str) -> Value {
-    assert!(o.status.success(), "{what}: {}", stderr(o));
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!(
-            "{what}: not JSON ({e}): {}",
-            String::from_utf8_lossy(&o.stdout)
-        )
-    })
-}
-
-/// The result without the fields that measure time.
-fn untimed(mut v: Value) -> Value {
-    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
-        a.as_object_mut().unwrap().remove("decision_us");
-    }
-    v
-}
 
 /// The value files of `dir` by name, for comparing two layouts' learning.
 fn value_files(dir: &Path) -> Vec<(String, Vec<u8>)> {

@@ -7,30 +7,11 @@
 //! state as if nothing had happened.
 
 use peg_supervisor::{GameOptions, Outcome, play};
-use peg_tests::{assert_clean, bin, json, peg};
+use peg_tests::{agent_cmd, assert_clean, comparable, game_id, json, peg};
 use peg_world::scenario::{AgentRole, Policy};
 use peg_world::{Mode, Scenario, build_terrain, reach};
 use serde_json::Value;
 use std::path::Path;
-
-fn game_id(name: &str) -> String {
-    format!("p{}-{name}", std::process::id())
-}
-
-/// The result without what measures time or restarts.
-fn comparable(mut v: Value) -> Value {
-    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
-        let a = a.as_object_mut().unwrap();
-        a.remove("decision_us");
-        a.remove("restarts");
-    }
-    v.as_object_mut().unwrap().remove("events");
-    v
-}
-
-fn agent_cmd(extra: &str) -> String {
-    format!("{} {extra}", bin("peg-agent").display())
-}
 
 #[test]
 fn rovers_of_every_policy_cross_the_default_terrain() {

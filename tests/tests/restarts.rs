@@ -5,31 +5,14 @@
 //! counts it; an agent that keeps dying ends the game with a clear error.
 //! Every game leaves nothing in `/dev/shm`.
 
-use peg_tests::{alive, assert_clean, bin, json, peg, pid_of, signal};
+use peg_tests::{
+    agent_cmd, alive, assert_clean, bin, comparable, game_id, json, peg, pid_of, signal,
+};
 use serde_json::Value;
 use std::process::Command;
 
-fn game_id(name: &str) -> String {
-    format!("r{}-{name}", std::process::id())
-}
-
-/// The result without times and restart counts (what must equal the twin's).
-fn comparable(mut v: Value) -> Value {
-    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
-        let a = a.as_object_mut().unwrap();
-        a.remove("decision_us");
-        a.remove("restarts");
-    }
-    v.as_object_mut().unwrap().remove("events");
-    v
-}
-
 fn restarts(v: &Value, role: &str) -> u64 {
     v["agents"][role]["restarts"].as_u64().unwrap()
-}
-
-fn agent_cmd(extra: &str) -> String {
-    format!("{} {extra}", bin("peg-agent").display())
 }
 
 /// Ticks spread over a game, from a fixed seed (no clock): the crash

@@ -6,33 +6,14 @@
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::{assert_clean, peg, stderr};
-use serde_json::Value;
+use peg_tests::{agent_cmd, assert_clean, game_id, json, peg, stderr, untimed};
 use std::path::Path;
-use std::process::Output;
-
-fn game_id(name: &str) -> String {
-    format!("u{}-{name}", std::process::id())
-}
 
 /// Nothing of `game` is left: no socket folder, no iceoryx2 files.
 fn assert_no_leftovers(game: &str) {
     let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
     assert!(dirs.is_empty(), "game {game} left {dirs:?}");
     assert_clean(game);
-}
-
-fn json(o: &Output, what: &str) -> Value {
-    assert!(o.status.success(), "{what}: {}", stderr(o));
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{what}: not JSON ({e})"))
-}
-
-/// The result without the fields that measure time.
-fn untimed(mut v: Value) -> Value {
-    for (_, a) in v["agents"].as_object_mut().unwrap().iter_mut() {
-        a.as_object_mut().unwrap().remove("decision_us");
-    }
-    v
 }
 
 #[test]
@@ -45,22 +26,13 @@ fn the_same_game_over_unix_sockets_in_process_and_iceoryx2() {
             game_id(&format!("same-uds-{mode}-{seed}")),
             game_id(&format!("same-iox-{mode}-{seed}")),
         );
-        let over_uds = json(
-            &peg(
-                &[&base[..], &["--transport", "uds", "--game", &gu]].concat(),
-                dir.path(),
-            ),
-            "uds",
-        );
-        assert_no_leftovers(&gu);
-        let over_iox = json(
-            &peg(
-                &[&base[..], &["--transport", "iceoryx2", "--game", &gi]].concat(),
-                dir.path(),
-            ),
-            "iceoryx2",
-        );
-        assert_no_leftovers(&gi);
+        let over = |transport: &str, game: &str| {
+            let args = [&base[..], &["--transport", transport, "--game", game]].concat();
+            let v = json(&peg(&args, dir.path()), transport);
+            assert_no_leftovers(game);
+            v
+        };
+        let (over_uds, over_iox) = (over("uds", &gu), over("iceoryx2", &gi));
         let inproc = json(
             &peg(&[&base[..], &["--in-process"]].concat(), dir.path()),
             "in process",
@@ -141,8 +113,7 @@ fn learning_over_unix_sockets_saves_the_in_process_values() {
 fn a_malformed_answer_is_refused_and_the_game_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let game = game_id("garbage");
-    let agent = peg_tests::bin("peg-agent");
-    let cmd = format!("{} --garbage-at-tick 3", agent.display());
+    let cmd = agent_cmd("--garbage-at-tick 3");
     let r = json(
         &peg(
             &[
@@ -167,10 +138,9 @@ fn a_malformed_answer_is_refused_and_the_game_goes_on() {
 #[test]
 fn a_dying_agent_fails_the_game_and_bad_input_exits_2() {
     let dir = tempfile::tempdir().unwrap();
-    let agent = peg_tests::bin("peg-agent");
     // No restarts over sockets: the crash ends the game (exit 1).
     let game = game_id("crash");
-    let cmd = format!("{} --crash-at-tick 4", agent.display());
+    let cmd = agent_cmd("--crash-at-tick 4");
     let o = peg(
         &[
             "run",
@@ -234,7 +204,7 @@ fn a_late_agent_stays_put_and_is_counted() {
     .unwrap();
     let game = game_id("late");
     // 500 ms against a 10 ms deadline: never in time, even on a loaded machine.
-    let slow = format!("{} --delay-ms 500", peg_tests::bin("peg-agent").display());
+    let slow = agent_cmd("--delay-ms 500");
     let v = json(
         &peg(
             &[

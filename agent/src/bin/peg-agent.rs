@@ -25,7 +25,8 @@ use peg_ipc::{Domain, IpcError, Waited, wait_for};
 use peg_learner::{Rates, values};
 use peg_world::scenario::{AgentRole, Origin};
 use peg_world::shm::{
-    self, MoveMsg, ObsMsg, move_kind, obs_kind, services, supervisor_event, world_event,
+    self, MoveMsg, ObsMsg, TerrainHeader, move_kind, obs_kind, services, supervisor_event,
+    world_event,
 };
 use peg_world::{Cell, Scenario, TerrainView};
 use std::path::{Path, PathBuf};
@@ -185,16 +186,14 @@ fn run(args: &Args) -> Result<()> {
         }
     }
     let sample = sample.expect("loop ends with a sample");
-    let (view, scenario_text) = shm::terrain_view(sample.user_header(), sample.payload())?;
-    let attach = setup + arrived.elapsed();
-    let (mut agent, rates) = build(scenario_text, args)?;
-    tracing::info!(
-        role,
-        width = view.width(),
-        height = view.height(),
-        attach_us = attach.as_micros() as u64,
-        "attached to the terrain"
-    );
+    let (view, mut agent, rates, attach) = attach_agent(
+        sample.user_header(),
+        sample.payload(),
+        args,
+        setup,
+        arrived,
+        "",
+    )?;
 
     let obs = services::obs(&node, &domain, role)?
         .subscriber_builder()
@@ -340,6 +339,32 @@ fn run(args: &Args) -> Result<()> {
             Step::Answer(msg) => say(msg)?,
         }
     }
+}
+
+/// The terrain a supervisor sent (either transport; `header` and its
+/// `bytes`) viewed in place, and the agent of `args.role` for the scenario
+/// in it, with its learning rates (learning modes) and its attach time:
+/// `setup` plus the time since the terrain `arrived`. `over` ends the log
+/// line (the transport, where it is not shared memory).
+fn attach_agent<'a>(
+    header: &TerrainHeader,
+    bytes: &'a [u8],
+    args: &Args,
+    setup: Duration,
+    arrived: Instant,
+    over: &str,
+) -> Result<(TerrainView<'a>, Player, Option<Rates>, Duration)> {
+    let (view, scenario_text) = shm::terrain_view(header, bytes)?;
+    let attach = setup + arrived.elapsed();
+    let (agent, rates) = build(scenario_text, args)?;
+    tracing::info!(
+        role = args.role.name(),
+        width = view.width(),
+        height = view.height(),
+        attach_us = attach.as_micros() as u64,
+        "attached to the terrain{over}"
+    );
+    Ok((view, agent, rates, attach))
 }
 
 /// The agent of `args.role` for the resolved scenario a supervisor sent

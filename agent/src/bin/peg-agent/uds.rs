@@ -6,7 +6,7 @@
 //! Messages are `peg_world::uds` frames. Restarts (`--resume`) are not
 //! supported over this transport.
 
-use super::{Args, Step, build, hello, start_values, step};
+use super::{Args, Step, attach_agent, hello, start_values, step};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
 use peg_world::shm;
@@ -63,16 +63,8 @@ fn serve(args: &Args) -> Result<()> {
     if !link.recv_raw_into(buf.bytes_mut(), attach_deadline)? {
         bail!("the terrain's bytes did not arrive within {timeout:?}");
     }
-    let (view, scenario_text) = shm::terrain_view(&header, buf.bytes())?;
-    let attach = setup + arrived.elapsed();
-    let (mut agent, rates) = build(scenario_text, args)?;
-    tracing::info!(
-        role,
-        width = view.width(),
-        height = view.height(),
-        attach_us = attach.as_micros() as u64,
-        "attached to the terrain (uds)"
-    );
+    let (view, mut agent, rates, attach) =
+        attach_agent(&header, buf.bytes(), args, setup, arrived, " (uds)")?;
     let say = |link: &mut Framed, m: &ToSupervisor| -> Result<()> {
         link.send_with(Instant::now() + timeout, |out| uds::encode_into(m, out))?;
         Ok(())
