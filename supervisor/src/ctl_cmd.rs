@@ -28,13 +28,19 @@ pub enum Action {
     },
     /// Restart an agent process at the next tick boundary, from its state
     /// after its last answer (the game goes on as if nothing happened).
-    Restart { role: String },
+    Restart {
+        /// The agent's role: rover, evader or pursuer.
+        role: String,
+    },
     /// Replace an agent process by another command at the next tick
     /// boundary (e.g. `--cmd "peg-agent --policy greedy"`); the supervisor
     /// appends `--game ID --role ROLE --resume`, and the new process
     /// continues from the replaced one's state.
     Replace {
+        /// The agent's role: rover, evader or pursuer.
         role: String,
+        /// The program and its own options, one line (a bare `peg-agent`
+        /// is the one beside `peg`).
         #[arg(long, value_name = "CMD")]
         cmd: String,
     },
