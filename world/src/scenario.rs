@@ -249,9 +249,10 @@ pub struct GeneratorSettings {
     pub clear_radius: u32,
 }
 
-/// Lethality and penetrability of one obstacle type (`SPEC §2`).
+/// Lethality and penetrability of one obstacle type (`SPEC §2`). Either
+/// may be left out of a file: the base scenario's value stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct ObstacleAttributes {
     pub lethality: Level,
     pub penetrability: Level,
@@ -671,7 +672,18 @@ impl Scenario {
                 (AgentRole::Pursuer, self.agents.pursuer),
             ]
         } else {
-            &[(AgentRole::Rover, self.agents.rover.or(self.agents.evader))]
+            // A rover that names no start or destination of its own
+            // takes the evader's, so `[agents.rover] camouflage = "low"`
+            // over the default scenario plays the default route.
+            let rover = match (self.agents.rover, self.agents.evader) {
+                (Some(r), Some(e)) => Some(AgentSpec {
+                    start: r.start.or(e.start),
+                    destination: r.destination.or(e.destination),
+                    ..r
+                }),
+                (r, e) => r.or(e),
+            };
+            &[(AgentRole::Rover, rover)]
         };
         want.iter()
             .map(|&(role, spec)| {
@@ -1018,5 +1030,32 @@ mod tests {
     fn relative_paths_follow_the_file() {
         let s = parse("[terrain]\ndem = \"hills.asc\"\n").unwrap();
         assert_eq!(s.terrain.dem.as_deref(), Some(Path::new("/data/hills.asc")));
+    }
+
+    #[test]
+    fn half_an_obstacle_table_keeps_the_base_value_of_the_other_half() {
+        let s = parse("[obstacles.type2]\npenetrability = \"high\"\n").unwrap();
+        let base = Scenario::preset("default").unwrap();
+        assert_eq!(s.obstacles.type2.penetrability, Level::High);
+        assert_eq!(s.obstacles.type2.lethality, base.obstacles.type2.lethality);
+        assert_eq!(s.obstacles.type1, base.obstacles.type1);
+    }
+
+    #[test]
+    fn a_rover_without_positions_takes_the_evaders() {
+        let s = parse("mode = \"single\"\n[agents.rover]\ncamouflage = \"low\"\n").unwrap();
+        let rover = &s.game_agents().unwrap()[0];
+        let evader = s.agents.evader.unwrap();
+        assert_eq!(rover.camouflage, Level::Low);
+        assert_eq!(Some(rover.start), evader.start);
+        assert_eq!(rover.destination, evader.destination);
+        let own =
+            parse("mode = \"single\"\n[agents.rover]\nstart = [5, 5]\ndestination = [9, 9]\n")
+                .unwrap();
+        let rover = &own.game_agents().unwrap()[0];
+        assert_eq!(
+            (rover.start, rover.destination),
+            (Cell::new(5, 5), Some(Cell::new(9, 9)))
+        );
     }
 }
