@@ -146,6 +146,19 @@ pub struct Game {
     pub keys: Vec<String>,
 }
 
+impl Game {
+    /// Whether the game belongs to shard `k` of `n` (1-based, `peg sweep
+    /// --shard K/N`): its first key, read as a number, modulo `n` is
+    /// `k - 1`. Keys are SHA-256 digests, so shards get about as many games
+    /// each; a game is in exactly one shard, whatever the host
+    /// (`docs/scale-out.md`).
+    pub fn in_shard(&self, k: u64, n: u64) -> bool {
+        let first = self.keys.first().map_or("", String::as_str);
+        let v = u64::from_str_radix(first, 16).unwrap_or(0);
+        n > 0 && v % n == k - 1
+    }
+}
+
 /// A parsed and expanded sweep, every game checked against the scenario parser.
 #[derive(Debug, Clone)]
 pub struct Sweep {

@@ -53,6 +53,25 @@ pub struct SweepArgs {
     /// With --summary: summarise the rows already in the CSV, play nothing.
     #[arg(long, requires = "summary")]
     pub no_run: bool,
+    /// Play only shard K of N (1-based), e.g. `--shard 2/4` on the second
+    /// of four hosts: the games whose key modulo N is K - 1. The shards'
+    /// CSVs concatenated are the whole sweep's (docs/scale-out.md).
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<(u64, u64)>,
+}
+
+/// `K/N` with 1 <= K <= N.
+fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let bad = || format!("`{s}`: expected K/N with 1 <= K <= N, e.g. 2/4");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u64, u64) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if k == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k, n))
 }
 
 pub fn run(args: SweepArgs) -> Result<ExitCode> {
@@ -63,7 +82,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     };
     let sweep = Sweep::load(&args.sweep, args.dem.as_deref())?;
     let header = sweep.header();
-    let games = sweep.games();
+    let mut games = sweep.games();
+    if let Some((k, n)) = args.shard {
+        games.retain(|g| g.in_shard(k, n));
+    }
     let out_name = args.out.display().to_string();
     let existing = sweep::read_csv(&args.out, &header)?;
     if existing.torn {

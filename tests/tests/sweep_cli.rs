@@ -126,6 +126,51 @@ fn rows_do_not_depend_on_jobs_and_resume_is_exact() {
     );
 }
 
+/// Three shards of a sweep, as three hosts would play them, hold every
+/// game exactly once, and their files concatenated are the whole sweep's.
+#[test]
+fn shards_split_the_games_and_concatenate_to_the_whole_sweep() {
+    let dir = setup(SWEEP);
+    let d = dir.path();
+    ok(&peg(&["sweep", "sweep.toml", "--out", "all.csv"], d));
+    let (h, all) = rows(&d.join("all.csv"));
+    let mut merged = BTreeSet::new();
+    let mut sizes = Vec::new();
+    for k in 1..=3 {
+        let out = format!("s{k}.csv");
+        let shard = format!("{k}/3");
+        ok(&peg(
+            &["sweep", "sweep.toml", "--out", &out, "--shard", &shard],
+            d,
+        ));
+        let (hk, rows_k) = rows(&d.join(&out));
+        assert_eq!(hk, h);
+        sizes.push(rows_k.len());
+        for r in rows_k {
+            assert!(merged.insert(r), "a game in two shards");
+        }
+    }
+    assert_eq!(merged, all, "the shards together are the sweep");
+    assert_eq!(sizes.iter().sum::<usize>(), 12, "{sizes:?}");
+    // The merged file is complete for the whole sweep: nothing to play.
+    let mut text = std::fs::read_to_string(d.join("s1.csv")).unwrap();
+    for k in 2..=3 {
+        let more = std::fs::read_to_string(d.join(format!("s{k}.csv"))).unwrap();
+        text.extend(more.lines().skip(1).map(|l| format!("{l}\n")));
+    }
+    std::fs::write(d.join("merged.csv"), text).unwrap();
+    let again = ok(&peg(&["sweep", "sweep.toml", "--out", "merged.csv"], d));
+    assert!(again.contains("all 12 games already"), "{again}");
+    for bad in ["0/3", "4/3", "2", "a/b"] {
+        let o = peg(
+            &["sweep", "sweep.toml", "--out", "x.csv", "--shard", bad],
+            d,
+        );
+        assert_eq!(o.status.code(), Some(2), "--shard {bad}");
+        assert!(!d.join("x.csv").exists());
+    }
+}
+
 #[test]
 fn learning_sweeps_equal_peg_learn() {
     let dir = setup("scenario = \"tiny.toml\"\nmode = \"single\"\nruns = 3\nseeds = [2]\n");
