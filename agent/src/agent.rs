@@ -138,7 +138,14 @@ impl Memory {
         let r = PERCEPT_RADIUS;
         for dy in -r..=r {
             for dx in -r..=r {
-                let c = Cell::new(centre.x + dx, centre.y + dy);
+                // Checked: the supervisor applies this to its copy of the
+                // state from whatever an agent process sends (a hostile
+                // centre near i32::MAX must not overflow).
+                let (Some(x), Some(y)) = (centre.x.checked_add(dx), centre.y.checked_add(dy))
+                else {
+                    continue;
+                };
+                let c = Cell::new(x, y);
                 if Some(c) != destination {
                     self.own_no_go.insert(c);
                 }
