@@ -190,8 +190,10 @@ impl Default for RestartPolicy {
     }
 }
 
-/// Requests remembered per agent, to apply late answers' state deltas.
-const SENT_KEPT: usize = 16;
+/// Requests remembered per agent, to apply late answers' state deltas:
+/// enough for an agent stopped (SIGSTOP, `--max-missed 0`) for a thousand
+/// of its turns to come back with a state copy that is still right.
+const SENT_KEPT: usize = 1024;
 
 /// How often a wait for answers looks at the agents' processes: a death
 /// is noticed within this (issue 7: "within a few milliseconds").
@@ -328,7 +330,7 @@ struct Seat {
     state: AgentState,
     /// The newest observations sent, `(seq, tick, cell)`, to apply late
     /// answers' deltas.
-    sent: Vec<(u64, u32, Cell)>,
+    sent: std::collections::VecDeque<(u64, u32, Cell)>,
     /// This tick's answer was refused unread (a hostile or broken agent).
     refused: Option<Rejection>,
     /// Deadlines missed in a row (a hang, at `RestartPolicy::max_missed`).
@@ -355,9 +357,20 @@ impl Seat {
                 self.refuse(Rejection::Malformed);
                 continue;
             }
-            let Some(&(_, tick, at)) = self.sent.iter().find(|(q, _, _)| *q == m.seq) else {
-                tracing::warn!(role, seq = m.seq, "answer to no request: refused");
-                self.refuse(Rejection::WrongTick);
+            // Newest first: the answer to this tick is normally the last sent.
+            let Some(&(_, tick, at)) = self.sent.iter().rev().find(|(q, _, _)| *q == m.seq) else {
+                if m.seq < seq && m.seq > 0 {
+                    // Asked so long ago that it is no longer kept: too late
+                    // to matter, and no fault of this tick's answer.
+                    tracing::warn!(
+                        role,
+                        seq = m.seq,
+                        "answer older than the kept requests: ignored"
+                    );
+                } else {
+                    tracing::warn!(role, seq = m.seq, "answer to no request: refused");
+                    self.refuse(Rejection::WrongTick);
+                }
                 continue;
             };
             if m.tick != tick {
@@ -713,9 +726,11 @@ impl MultiProcess {
             .processes
             .swap_remove(1);
         debug_assert_eq!(new, self.procs.len());
+        // Only the world is watched: an agent that dies meanwhile is
+        // restarted when it is next asked, not taken for the world's fault.
         let header = world_terrain(
             &self.wake,
-            &mut self.procs,
+            &mut self.procs[..1],
             Instant::now() + self.finish_timeout,
             self.finish_timeout,
             &terrain_sub,
@@ -774,12 +789,26 @@ impl MultiProcess {
                 }
                 "replace" => {
                     let argv = Commands::split_beside_peg(cmd);
-                    self.restart(
+                    let previous = self.seats[i].argv.clone();
+                    if let Err(e) = self.restart(
                         i,
                         "replacement requested by peg ctl",
                         EventKind::Replace,
                         Some(argv),
-                    )?;
+                    ) {
+                        // A replacement that cannot start or attach must not
+                        // end the game: the previous program takes the seat
+                        // again, from the same state.
+                        tracing::warn!(role, error = %e, "replacement failed: the previous program goes on");
+                        self.restart(
+                            i,
+                            &format!(
+                                "replacement `{cmd}` failed ({e}); the previous program goes on"
+                            ),
+                            EventKind::CtlRestart,
+                            Some(previous),
+                        )?;
+                    }
                 }
                 _ => {}
             }
@@ -961,7 +990,7 @@ impl ProcessHost for MultiProcess {
                 learn,
                 argv: launch.commands.agent(a.role).to_vec(),
                 state: AgentState::initial(start_learner),
-                sent: Vec::with_capacity(SENT_KEPT),
+                sent: std::collections::VecDeque::with_capacity(SENT_KEPT),
                 refused: None,
                 missed_in_row: 0,
                 restarts: 0,
@@ -1194,9 +1223,9 @@ impl Players for MultiProcess {
             s.answer = None;
             s.refused = None;
             if s.sent.len() == SENT_KEPT {
-                s.sent.remove(0);
+                s.sent.pop_front();
             }
-            s.sent.push((seq, obs.tick, obs.position));
+            s.sent.push_back((seq, obs.tick, obs.position));
             if let Err(e) = s
                 .obs
                 .send_copy(wire::obs_msg(obs, seq))
@@ -1209,19 +1238,34 @@ impl Players for MultiProcess {
         let mut restarted = false;
         let mut recovering: Vec<(usize, Instant)> = Vec::new();
         let waited = loop {
-            let proc_of: Vec<usize> = idx.iter().map(|&i| self.seats[i].proc).collect();
             let seats = &mut self.seats;
             let procs = &mut self.procs;
+            // The processes of the seats still to answer (bits by index in
+            // `procs`): only their deaths end the wait. An agent that
+            // answered and then died is restarted when it is next asked;
+            // it must not cut the others' turn short.
+            let waiting = std::cell::Cell::new(u64::MAX);
             let ready = || {
                 let mut all = true;
+                let mut mask = 0u64;
                 for &i in &idx {
                     // Late answers to earlier ticks only update the state copy.
                     seats[i].drain(seq);
-                    all &= seats[i].answered();
+                    if !seats[i].answered() {
+                        all = false;
+                        mask |= 1u64 << (seats[i].proc % 64);
+                    }
                 }
+                waiting.set(mask);
                 all
             };
-            let give_up = || proc_of.iter().any(|&p| procs[p].poll().is_some());
+            let give_up = || {
+                let mask = waiting.get();
+                procs
+                    .iter_mut()
+                    .enumerate()
+                    .any(|(p, proc)| mask & (1u64 << (p % 64)) != 0 && proc.poll().is_some())
+            };
             let waited = peg_ipc::wait_for_sliced(
                 &self.wake,
                 sent + self.deadline,
@@ -1299,7 +1343,10 @@ impl Players for MultiProcess {
                     all_in = false;
                     let p = &mut self.procs[s.proc];
                     if let Some(st) = p.poll() {
-                        Err(PlayerFault::Lost(format!("process exited ({st})")))
+                        // It died after the wait looked: it stays this
+                        // tick and is restarted when it is next asked.
+                        tracing::warn!(role = s.role.name(), seq, status = %st, "died at the deadline");
+                        Err(PlayerFault::Missed)
                     } else if peg_ipc::stop_requested() {
                         Err(PlayerFault::Lost("interrupted".into()))
                     } else if let Err(e) = &waited {

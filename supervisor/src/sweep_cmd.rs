@@ -118,7 +118,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
             games.len()
         ));
     } else {
-        failed = play(&sweep, &pending, jobs, &args.out, &header, &existing, &say)?;
+        let total = games.len();
+        failed = play(
+            &sweep, &pending, total, jobs, &args.out, &header, &existing, &say,
+        )?;
     }
 
     if args.summary {
@@ -133,16 +136,18 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
 
 /// Plays `pending` on `jobs` threads, appending their rows; returns how
 /// many games failed (reported on stderr, left out of the file).
+#[allow(clippy::too_many_arguments)]
 fn play(
     sweep: &Sweep,
     pending: &[&Game],
+    total: usize,
     jobs: usize,
     out: &Path,
     header: &[String],
     existing: &sweep::Existing,
     say: &dyn Fn(&str),
 ) -> Result<usize> {
-    let total = sweep.points.len() * sweep.seeds.len();
+    // The games of this run: the whole sweep, or the shard's.
     let before = total - pending.len();
     let started = Instant::now();
     // Every terrain is built (and so checked) before the file is touched.
@@ -257,8 +262,13 @@ fn summary(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -
     }
     if foreign > 0 {
         eprintln!(
-            "note: {out_name}: {foreign} row{} of games not in this sweep (another grid, or a changed base scenario?) left out of the summary",
-            plural(foreign)
+            "note: {out_name}: {foreign} row{} of games not in this sweep{} (another grid, or a changed base scenario?) left out of the summary",
+            plural(foreign),
+            if args.shard.is_some() {
+                " or not in this shard"
+            } else {
+                ""
+            }
         );
     }
     rows.sort_by_key(|(i, _)| *i);

@@ -452,9 +452,17 @@ impl Players for UdsHost {
                         }
                     }
                     Ok(Some(Ok(ToSupervisor::Move(m)))) => {
-                        // A late answer to an earlier tick.
+                        // A late answer to an earlier tick. A buffered
+                        // frame is returned before the deadline is looked
+                        // at, so an agent flooding late frames must not
+                        // hold the turn past it (or past a stop request).
                         tracing::debug!(role = s.role.name(), seq = m.seq, "late answer dropped");
-                        None
+                        if Instant::now() >= deadline || peg_ipc::stop_requested() {
+                            tracing::warn!(role = s.role.name(), seq, "missed the deadline");
+                            Some(Err(PlayerFault::Missed))
+                        } else {
+                            None
+                        }
                     }
                     Ok(Some(Ok(ToSupervisor::Learned(_)))) => {
                         Some(Err(PlayerFault::Refused(Rejection::Malformed)))

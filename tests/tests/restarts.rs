@@ -393,3 +393,79 @@ fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
     assert!(pids.iter().all(|&p| !alive(p)), "a process is left");
     assert_clean(&id);
 }
+
+/// An agent that answers and then dies must not cut the other agent's
+/// turn short: the pursuer (slow, 30 ms a decision) still answers in time,
+/// the evader is restarted when it is next asked, and the game is its
+/// uninterrupted twin's.
+#[test]
+fn an_agent_dying_after_its_answer_leaves_the_others_turn_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("short.toml"),
+        "name = \"short\"\nmax_ticks = 60\n",
+    )
+    .unwrap();
+    let (twin_id, id) = (game_id("after-twin"), game_id("after-answer"));
+    let twin = json(
+        &peg(
+            &["run", "short.toml", "--json", "--game", &twin_id],
+            dir.path(),
+        ),
+        "twin",
+    );
+    let evader = agent_cmd("--crash-at-tick 20 --crash-after-answer");
+    let pursuer = agent_cmd("--delay-ms 30");
+    let v = json(
+        &peg(
+            &[
+                "run",
+                "short.toml",
+                "--json",
+                "--game",
+                &id,
+                "--evader-cmd",
+                &evader,
+                "--pursuer-cmd",
+                &pursuer,
+            ],
+            dir.path(),
+        ),
+        "crashed after answering",
+    );
+    assert_eq!(restarts(&v, "evader"), 1, "{v}");
+    assert_eq!(v["agents"]["pursuer"]["missed_deadlines"], 0, "{v}");
+    assert_eq!(comparable(v), comparable(twin));
+    assert_clean(&twin_id);
+    assert_clean(&id);
+}
+
+/// A replacement that cannot start must not end the game: the previous
+/// program takes the seat again from the same state, and says why.
+#[test]
+fn a_replacement_that_fails_leaves_the_previous_agent_playing() {
+    let v = live_game("replace-bogus", |id, _| {
+        let o = Command::new(bin("peg"))
+            .args([
+                "ctl",
+                "--game",
+                id,
+                "replace",
+                "evader",
+                "--cmd",
+                "peg-agent --policy bogus",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    });
+    let events = v["events"].as_array().expect("events");
+    assert_eq!(events.len(), 1, "{v}");
+    assert_eq!(events[0]["event"], "ctl_restart");
+    assert!(
+        events[0]["detail"].as_str().unwrap().contains("failed"),
+        "{v}"
+    );
+    assert!(!events[0]["cmd"].as_str().unwrap().contains("bogus"), "{v}");
+    assert_eq!(comparable(v), comparable(twin()));
+}

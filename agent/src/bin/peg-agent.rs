@@ -78,6 +78,10 @@ struct Args {
     /// Test hook: --crash-at-tick applies to restarted processes too.
     #[arg(long, hide = true)]
     crash_on_resume: bool,
+    /// Test hook: --crash-at-tick exits right after answering instead of
+    /// before (the answer counts; the process is gone for the next tick).
+    #[arg(long, hide = true)]
+    crash_after_answer: bool,
     /// How to talk to the supervisor: iceoryx2 shared memory, or a Unix
     /// socket (`--socket`; appended by `peg run --transport uds`).
     #[arg(long, value_enum, default_value = "iceoryx2")]
@@ -336,9 +340,20 @@ fn run(args: &Args) -> Result<()> {
                     tracing::debug!(role, tick = m.tick, "learned values sent");
                 }
             }
-            Step::Answer(msg) => say(msg)?,
+            Step::Answer(msg) => {
+                say(msg)?;
+                if crash_now(args, m.tick) && args.crash_after_answer {
+                    tracing::warn!(role, tick = m.tick, "test hook: crashing after the answer");
+                    std::process::exit(3);
+                }
+            }
         }
     }
+}
+
+/// The `--crash-at-tick` test hook is due at `tick`.
+fn crash_now(args: &Args, tick: u32) -> bool {
+    args.crash_at_tick.is_some_and(|t| tick >= t) && (!args.resume || args.crash_on_resume)
 }
 
 /// The terrain a supervisor sent (either transport; `header` and its
@@ -462,7 +477,7 @@ fn step(
     let started = Instant::now();
     let d = agent.decide(&o, &window);
     let took = started.elapsed();
-    if args.crash_at_tick.is_some_and(|t| m.tick >= t) && (!args.resume || args.crash_on_resume) {
+    if crash_now(args, m.tick) && !args.crash_after_answer {
         tracing::warn!(role, tick = m.tick, "test hook: crashing");
         std::process::exit(3);
     }
