@@ -916,19 +916,40 @@ impl ProcessHost for MultiProcess {
             _lock: lock,
         };
 
-        // The world, and right after it the agents, which attach while the
-        // world builds its terrain (the start-up runs in parallel).
+        // The terrain is built once per game: the world loads the layers
+        // built here (a file beside the scenario, on tmpfs) instead of
+        // building them again, which at 3000 x 3000 doubled the start-up
+        // (the two builds ran one after the other). A restarted world
+        // loads the same file. Then the world, and right after it the
+        // agents, which attach while the world publishes.
+        let ours = terrain.view().digest();
+        host.digest = ours.clone();
+        let layers_path = host.domain.root().join("terrain.bin");
+        let mut layers = vec![0u8; shm::terrain_len(terrain.view().heights().len(), 0)];
+        shm::write_terrain(terrain.view(), "", &mut layers);
+        std::fs::write(&layers_path, &layers).map_err(|source| ProcessError::Io {
+            path: layers_path.clone(),
+            source,
+        })?;
+        drop(layers);
         let scenario_arg = scenario_path.display().to_string();
-        host.world_args = ["--game", &launch.game, "--scenario", &scenario_arg]
-            .map(String::from)
-            .to_vec();
+        let layers_arg = layers_path.display().to_string();
+        host.world_args = [
+            "--game",
+            &launch.game,
+            "--scenario",
+            &scenario_arg,
+            "--terrain",
+            &layers_arg,
+            "--digest",
+            &ours,
+        ]
+        .map(String::from)
+        .to_vec();
         let world_args = host.world_args.clone();
         let world_args: Vec<&str> = world_args.iter().map(String::as_str).collect();
         host.spawn("world", &launch.commands.world, &world_args)?;
         let attach_deadline = Instant::now() + launch.attach_timeout;
-        // Our own digest while the world builds its terrain.
-        let ours = terrain.view().digest();
-        host.digest = ours.clone();
         if scenario.mode.learns() {
             host.identity = learning::identity(scenario, &ours);
         }

@@ -2,7 +2,8 @@
 //! (`docs/processes.md`). Started by `peg run`, which appends
 //! `--game ID --scenario FILE`.
 //!
-//! It builds the terrain of the resolved scenario, publishes it once in
+//! It builds the terrain of the resolved scenario (or, with `--terrain`,
+//! loads the layers the supervisor already built), publishes it once in
 //! shared memory (layers and scenario TOML in one sample, history 1), and
 //! from then on only wakes when asked: an attaching subscriber's request
 //! (delivering the history to it), a committed tick from the supervisor
@@ -28,6 +29,15 @@ struct Args {
     /// The resolved scenario (TOML), as `peg run` wrote it.
     #[arg(long, value_name = "FILE")]
     scenario: PathBuf,
+    /// Load the terrain layers from FILE instead of building them: the
+    /// bytes of the shared-memory layout without the scenario (f32
+    /// heights, then region and obstacle codes), as `peg run` writes them
+    /// beside the scenario so that the terrain is built once per game.
+    #[arg(long, value_name = "FILE", requires = "digest")]
+    terrain: Option<PathBuf>,
+    /// With --terrain: the layers' digest (`TerrainView::digest`), published as given.
+    #[arg(long, value_name = "HEX", requires = "terrain")]
+    digest: Option<String>,
     /// Exit when no supervisor event came for this long.
     #[arg(long, value_name = "S", default_value_t = 3600)]
     idle_timeout_s: u64,
@@ -56,13 +66,17 @@ fn run(args: &Args) -> Result<()> {
     let text =
         std::fs::read_to_string(&args.scenario).with_context(|| format!("reading {label}"))?;
     let started = Instant::now();
-    let terrain = build_terrain(&scenario, &label)?;
-    let view = terrain.view();
+    let layers = match (&args.terrain, &args.digest) {
+        (Some(file), Some(digest)) => Layers::load(file, digest, &scenario)?,
+        _ => Layers::Built(build_terrain(&scenario, &label)?),
+    };
+    let (width, height) = layers.size();
     tracing::info!(
-        width = view.width(),
-        height = view.height(),
+        width,
+        height,
         ms = started.elapsed().as_millis() as u64,
-        "terrain built"
+        loaded = args.terrain.is_some(),
+        "terrain ready"
     );
 
     let node = domain.node("world")?;
@@ -78,7 +92,7 @@ fn run(args: &Args) -> Result<()> {
         .create()
         .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
     let terrain_svc = services::terrain(&node, &domain)?;
-    let len = shm::terrain_len(view.heights().len(), text.len());
+    let len = shm::terrain_len(width as usize * height as usize, text.len());
     let publisher = terrain_svc
         .publisher_builder()
         .initial_max_slice_len(len)
@@ -86,14 +100,14 @@ fn run(args: &Args) -> Result<()> {
         .create()
         .map_err(|e| peg_ipc::IpcError::iox("terrain publisher", e))?;
     let mut digest = [0u8; 64];
-    digest.copy_from_slice(view.digest().as_bytes());
+    digest.copy_from_slice(layers.digest().as_bytes());
     let mut sample = publisher
         .loan_slice_uninit(len)
         .map_err(|e| peg_ipc::IpcError::iox("terrain sample", e))?;
     *sample.user_header_mut() = TerrainHeader {
         protocol: shm::PROTOCOL,
-        width: view.width(),
-        height: view.height(),
+        width,
+        height,
         scenario_len: u32::try_from(text.len()).context("scenario too long")?,
         digest,
     };
@@ -102,13 +116,13 @@ fn run(args: &Args) -> Result<()> {
     // SAFETY: `MaybeUninit<u8>` and `u8` have the same layout; every byte
     // is written by `write_terrain` before `assume_init`.
     let bytes = unsafe { std::slice::from_raw_parts_mut(out.as_mut_ptr().cast::<u8>(), out.len()) };
-    shm::write_terrain(view, &text, bytes);
+    layers.write(&text, bytes);
     // SAFETY: fully initialised above.
     let sample = unsafe { sample.assume_init() };
     sample
         .send()
         .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
-    drop(terrain);
+    drop(layers);
     terrain_ready
         .notify()
         .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
@@ -173,6 +187,69 @@ fn run(args: &Args) -> Result<()> {
             }
         } else if last.elapsed() > idle {
             bail!("no word from the supervisor for {} s", args.idle_timeout_s);
+        }
+    }
+}
+
+/// The terrain layers the world publishes: built here, or loaded from the
+/// file the supervisor wrote (`--terrain`), with the digest it gave.
+enum Layers {
+    Built(peg_world::Terrain),
+    Loaded {
+        width: u32,
+        height: u32,
+        bytes: Vec<u8>,
+        digest: String,
+    },
+}
+
+impl Layers {
+    fn load(file: &std::path::Path, digest: &str, scenario: &Scenario) -> Result<Layers> {
+        let (width, height) = (scenario.terrain.width, scenario.terrain.height);
+        let cells = width as usize * height as usize;
+        let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+        if bytes.len() != shm::terrain_len(cells, 0) {
+            bail!(
+                "{}: {} bytes, a {width} x {height} terrain has {}",
+                file.display(),
+                bytes.len(),
+                shm::terrain_len(cells, 0)
+            );
+        }
+        if digest.len() != 64 || !digest.bytes().all(|b| b.is_ascii_hexdigit()) {
+            bail!("--digest: expected 64 hex digits, got `{digest}`");
+        }
+        Ok(Layers::Loaded {
+            width,
+            height,
+            bytes,
+            digest: digest.to_string(),
+        })
+    }
+
+    fn size(&self) -> (u32, u32) {
+        match self {
+            Layers::Built(t) => (t.view().width(), t.view().height()),
+            Layers::Loaded { width, height, .. } => (*width, *height),
+        }
+    }
+
+    fn digest(&self) -> String {
+        match self {
+            Layers::Built(t) => t.view().digest(),
+            Layers::Loaded { digest, .. } => digest.clone(),
+        }
+    }
+
+    /// Writes the layers and the scenario into a sample's payload.
+    fn write(&self, scenario: &str, out: &mut [u8]) {
+        match self {
+            Layers::Built(t) => shm::write_terrain(t.view(), scenario, out),
+            Layers::Loaded { bytes, .. } => {
+                let (layers, text) = out.split_at_mut(bytes.len());
+                layers.copy_from_slice(bytes);
+                text.copy_from_slice(scenario.as_bytes());
+            }
         }
     }
 }
