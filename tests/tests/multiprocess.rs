@@ -375,3 +375,34 @@ fn a_late_agent_stays_put_and_is_counted() {
     assert_eq!(p["restarts"], 0, "{p}");
     assert_clean(&game);
 }
+
+/// `peg-world --terrain FILE` (what `peg run` passes so the terrain is
+/// built once) refuses a file of the wrong size, naming it, with exit 2.
+#[test]
+fn the_world_refuses_a_terrain_file_of_the_wrong_size() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), "name = \"s\"\n").unwrap();
+    std::fs::write(dir.path().join("t.bin"), [0u8; 10]).unwrap();
+    let game = game_id("world-file");
+    let o = Command::new(bin("peg-world"))
+        .args([
+            "--game",
+            &game,
+            "--scenario",
+            "s.toml",
+            "--terrain",
+            "t.bin",
+            "--digest",
+        ])
+        .arg("0".repeat(64))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("t.bin: 10 bytes, a 300 x 300 terrain has 540000"),
+        "{err}"
+    );
+    assert_clean(&game);
+}
