@@ -913,11 +913,14 @@ impl Sweep {
     /// `threads` threads. Terrains two or more games share are kept; the
     /// others are built again when their game is played, so memory stays
     /// small when every seed has its own terrain. Fails on the first game,
-    /// in sweep order, whose terrain is refused.
+    /// in sweep order, whose terrain is refused — unless `skip`: then every
+    /// refused terrain is kept in [`Terrains::refusal`] and its games are
+    /// for the caller to leave out (`peg sweep --skip-unplayable`).
     pub fn prepare_terrains(
         &self,
         games: &[&Game],
         threads: usize,
+        skip: bool,
     ) -> Result<Terrains, SweepError> {
         let mut users: HashMap<String, (usize, usize)> = HashMap::new();
         let mut distinct: Vec<(String, usize)> = Vec::new();
@@ -941,10 +944,14 @@ impl Sweep {
             },
         );
         let mut shared = HashMap::new();
+        let mut refused = HashMap::new();
         for ((key, first), r) in distinct.iter().zip(built) {
             match r {
                 Some(Ok(t)) if users.get(key).is_some_and(|u| u.1 > 1) => {
                     shared.insert(key.clone(), Arc::new(t));
+                }
+                Some(Err(e)) if skip => {
+                    refused.insert(key.clone(), scenario_message(&e));
                 }
                 Some(Err(e)) => {
                     return Err(SweepError::Game {
@@ -956,7 +963,7 @@ impl Sweep {
                 Some(Ok(_)) | None => {}
             }
         }
-        Ok(Terrains { shared })
+        Ok(Terrains { shared, refused })
     }
 
     /// Plays game `g`: one game, or its runs in sequence with the learners
@@ -1038,9 +1045,22 @@ fn agent_cells(a: &AgentResult) -> [String; 11] {
 #[derive(Debug, Default)]
 pub struct Terrains {
     shared: HashMap<String, Arc<Terrain>>,
+    /// Terrains that could not be built (with `skip`), by terrain key: why.
+    refused: HashMap<String, String>,
 }
 
 impl Terrains {
+    /// Why game `g`'s terrain was refused, when it was (see
+    /// [`Sweep::prepare_terrains`] with `skip`).
+    pub fn refusal(&self, sweep: &Sweep, g: &Game) -> Option<&str> {
+        if self.refused.is_empty() {
+            return None;
+        }
+        self.refused
+            .get(&Sweep::terrain_key(&sweep.scenario(g)))
+            .map(String::as_str)
+    }
+
     /// How many terrains are kept for sharing.
     pub fn shared(&self) -> usize {
         self.shared.len()

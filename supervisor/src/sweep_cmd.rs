@@ -58,6 +58,11 @@ pub struct SweepArgs {
     /// CSVs concatenated are the whole sweep's (docs/scale-out.md).
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     pub shard: Option<(u64, u64)>,
+    /// Leave out the games whose terrain cannot be played (a start or
+    /// destination cut off, say) instead of refusing the sweep: each is
+    /// named on stderr, the others play. Useful over random terrains.
+    #[arg(long)]
+    pub skip_unplayable: bool,
 }
 
 /// `K/N` with 1 <= K <= N.
@@ -120,7 +125,15 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     } else {
         let total = games.len();
         failed = play(
-            &sweep, &pending, total, jobs, &args.out, &header, &existing, &say,
+            &sweep,
+            &pending,
+            total,
+            jobs,
+            args.skip_unplayable,
+            &args.out,
+            &header,
+            &existing,
+            &say,
         )?;
     }
 
@@ -142,6 +155,7 @@ fn play(
     pending: &[&Game],
     total: usize,
     jobs: usize,
+    skip_unplayable: bool,
     out: &Path,
     header: &[String],
     existing: &sweep::Existing,
@@ -151,7 +165,19 @@ fn play(
     let before = total - pending.len();
     let started = Instant::now();
     // Every terrain is built (and so checked) before the file is touched.
-    let terrains = sweep.prepare_terrains(pending, jobs)?;
+    let terrains = sweep.prepare_terrains(pending, jobs, skip_unplayable)?;
+    let (skipped, pending): (Vec<&Game>, Vec<&Game>) = pending
+        .iter()
+        .partition(|g| terrains.refusal(sweep, g).is_some());
+    for g in &skipped {
+        eprintln!(
+            "skipped: {}: {}: {}",
+            sweep.file,
+            sweep.describe(g),
+            terrains.refusal(sweep, g).unwrap_or_default()
+        );
+    }
+    let pending = &pending[..];
     let mut csv = CsvOut::open(out, header, existing)?;
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(pending.len() as u64);
@@ -211,6 +237,9 @@ fn play(
         played as f64 / secs.max(1e-9),
         if jobs == 1 { "" } else { "s" }
     );
+    if !skipped.is_empty() {
+        let _ = write!(line, ", {} skipped (unplayable terrain)", skipped.len());
+    }
     if terrains.shared() > 0 {
         let _ = write!(
             line,

@@ -171,6 +171,55 @@ fn shards_split_the_games_and_concatenate_to_the_whole_sweep() {
     }
 }
 
+/// A game whose terrain cannot be played refuses the sweep (exit 2,
+/// nothing written), unless `--skip-unplayable`: then it is named and left
+/// out, and the others play.
+#[test]
+fn unplayable_terrains_refuse_the_sweep_or_are_skipped() {
+    // A flat 80 x 80 DEM whose regions layer has a no-go wall at x = 40:
+    // the destination east of it is cut off from the start, the one west
+    // of it is not.
+    let asc = |cell: &dyn Fn(usize) -> u8| {
+        let mut t = String::from(
+            "ncols 80\nnrows 80\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n",
+        );
+        for _ in 0..80 {
+            let row: Vec<String> = (0..80).map(|x| cell(x).to_string()).collect();
+            t.push_str(&row.join(" "));
+            t.push('\n');
+        }
+        t
+    };
+    let dir = setup(
+        "scenario = \"walled.toml\"\nseeds = [1, 2]\n[grid]\n\"agents.evader.destination\" = [[30, 70], [70, 70]]\n",
+    );
+    let d = dir.path();
+    std::fs::write(d.join("flat.asc"), asc(&|_| 0)).unwrap();
+    std::fs::write(d.join("wall.asc"), asc(&|x| if x == 40 { 8 } else { 0 })).unwrap();
+    std::fs::write(
+        d.join("walled.toml"),
+        "base = \"blank\"\nmode = \"pe\"\nmax_ticks = 40\n\
+         [terrain]\nwidth = 80\nheight = 80\ndem = \"flat.asc\"\nregions = \"wall.asc\"\n\
+         [agents.evader]\nstart = [5, 5]\ndestination = [30, 70]\n\
+         [agents.pursuer]\nstart = [20, 60]\n",
+    )
+    .unwrap();
+    let o = peg(&["sweep", "sweep.toml", "--out", "a.csv"], d);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cut off"), "{}", stderr(&o));
+    assert!(!d.join("a.csv").exists());
+    let o = peg(
+        &["sweep", "sweep.toml", "--out", "a.csv", "--skip-unplayable"],
+        d,
+    );
+    let out = ok(&o);
+    assert_eq!(stderr(&o).matches("skipped: ").count(), 2, "{}", stderr(&o));
+    assert!(out.contains("2 skipped (unplayable terrain)"), "{out}");
+    let (_, rows) = rows(&d.join("a.csv"));
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert!(rows.iter().all(|r| r.contains("\"[30, 70]\"")), "{rows:?}");
+}
+
 #[test]
 fn learning_sweeps_equal_peg_learn() {
     let dir = setup("scenario = \"tiny.toml\"\nmode = \"single\"\nruns = 3\nseeds = [2]\n");
