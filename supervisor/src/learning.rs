@@ -2,9 +2,10 @@
 //! which values a game starts from and where they go after it.
 //!
 //! A file belongs to one scenario and one role. The scenario's identity is
-//! its name, a digest of its resolved TOML with the seed and the learning
-//! rates left out (a run with another seed or more runs is the same
-//! scenario; a change of rates gets its own, more specific error), and the
+//! its name, a digest of its resolved TOML with the seed, the learning
+//! rates and the agents' policies left out (a run with another seed or
+//! more runs, or against another opponent policy, is the same scenario; a
+//! change of rates gets its own, more specific error), and the
 //! terrain's digest (a generated terrain follows the seed when the
 //! scenario does not fix `terrain.seed`).
 
@@ -16,11 +17,24 @@ use std::path::Path;
 
 /// What a value file must have been saved for (see the module doc).
 pub fn identity(s: &Scenario, terrain_digest: &str) -> String {
-    let key = Scenario {
+    let mut key = Scenario {
         seed: 0,
         learning: LearningSettings::default(),
         ..s.clone()
     };
+    // Who plays a seat is not the scenario: values learned against a
+    // fuzzy pursuer load against a greedy one (only the fuzzy agent
+    // learns; the others carry values unchanged, docs/policies.md).
+    for spec in [
+        &mut key.agents.rover,
+        &mut key.agents.evader,
+        &mut key.agents.pursuer,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        spec.policy = Default::default();
+    }
     let digest = Sha256::digest(key.to_toml().as_bytes());
     let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
     format!("{} scenario:{hex} terrain:{terrain_digest}", s.name)
@@ -74,4 +88,29 @@ pub fn save(
             .map_err(LearningError::Save)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use peg_world::scenario::Policy;
+
+    #[test]
+    fn the_identity_ignores_seed_rates_and_policies_but_not_the_rest() {
+        let s = Scenario::preset("sim10").unwrap();
+        let base = identity(&s, "t");
+        let mut other = s.clone();
+        other.seed += 7;
+        other.learning.alpha = 0.5;
+        if let Some(p) = other.agents.pursuer.as_mut() {
+            p.policy = Policy::Greedy;
+        }
+        assert_eq!(identity(&other, "t"), base);
+        let mut moved = s.clone();
+        if let Some(e) = moved.agents.evader.as_mut() {
+            e.start = Some(peg_world::Cell::new(21, 30));
+        }
+        assert_ne!(identity(&moved, "t"), base);
+        assert_ne!(identity(&s, "another terrain"), base);
+    }
 }
