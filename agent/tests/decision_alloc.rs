@@ -13,8 +13,12 @@
 //! prints a backtrace of every allocation after the warm-up.
 
 use peg_agent::perception::octant_of;
-use peg_agent::{Agent, AgentConfig, Decision, Intel, Network, Observation, StepKind, Window};
+use peg_agent::policy::Player;
+use peg_agent::{
+    Agent, AgentConfig, Decision, Intel, Memory, Network, Observation, StepKind, Window,
+};
 use peg_world::scenario::AgentRole;
+use peg_world::scenario::Policy;
 use peg_world::{Cell, Mode, Scenario, Terrain, build_terrain};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell as TCell;
@@ -71,10 +75,14 @@ static GLOBAL: Counting = Counting;
 
 /// `decide` with its allocations counted: (decision, allocations, bytes).
 fn counted(agent: &mut Agent, obs: &Observation, w: &Window<'_>) -> (Decision, u64, u64) {
+    counted_with(|| agent.decide(obs, w))
+}
+
+fn counted_with(decide: impl FnOnce() -> Decision) -> (Decision, u64, u64) {
     COUNT.with(|c| c.set(0));
     BYTES.with(|b| b.set(0));
     ON.with(|o| o.set(true));
-    let d = agent.decide(obs, w);
+    let d = decide();
     ON.with(|o| o.set(false));
     (d, COUNT.with(TCell::get), BYTES.with(TCell::get))
 }
@@ -96,7 +104,7 @@ struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, i: usize, d: &Decision, n: u64, bytes: u64, agent: &Agent) {
+    fn add(&mut self, i: usize, d: &Decision, n: u64, bytes: u64, m: &Memory) {
         if i < WARM_UP {
             return;
         }
@@ -107,7 +115,6 @@ impl Tally {
             self.worst = (n, i, Some(d.kind));
         }
         if n > 0 {
-            let m = agent.memory();
             self.allocating
                 .push((i, d.kind, n, bytes, m.visits.len(), m.own_no_go.len()));
         }
@@ -184,7 +191,7 @@ fn rover_walk(mode: Mode, what: &str) {
         };
         let w = Window::new(view, pos);
         let (d, n, bytes) = counted(&mut rover, &obs, &w);
-        tally.add(i, &d, n, bytes, &rover);
+        tally.add(i, &d, n, bytes, rover.memory());
         let Some(m) = d.step else { break };
         pos = pos.step(m);
         assert!(view.is_enterable(pos), "decision {i} moved onto {pos}");
@@ -226,7 +233,7 @@ fn evader_and_pursuer_allocate_only_when_their_memory_grows() {
             };
             let w = Window::new(view, *pos);
             let (d, n, bytes) = counted(agent, &obs, &w);
-            tally.add(i, &d, n, bytes, agent);
+            tally.add(i, &d, n, bytes, agent.memory());
             if let Some(m) = d.step {
                 *pos = pos.step(m);
                 assert!(view.is_enterable(*pos), "decision {i} moved onto {pos}");
@@ -235,5 +242,38 @@ fn evader_and_pursuer_allocate_only_when_their_memory_grows() {
     }
     for (a, (_, _, _, tally)) in agents.iter().zip(&seats) {
         tally.check(a.role.name());
+    }
+}
+
+/// The baselines (`greedy`, `dstar`) keep allocation out of their
+/// decisions too: the planner's queue, costs and known map are reserved
+/// up front.
+#[test]
+fn the_baseline_policies_allocate_only_when_their_memory_grows() {
+    for policy in [Policy::Greedy, Policy::Dstar] {
+        let (s, t) = setup(Mode::Single);
+        let view = t.view();
+        let a = s.game_agents().unwrap()[0];
+        let cfg = AgentConfig::from_scenario(&s, AgentRole::Rover).expect("agent plays");
+        let mut p = Player::new(policy, cfg, Network::load(&s.fis).expect("shipped systems"));
+        let mut pos = a.start;
+        let mut tally = Tally::default();
+        for i in 0..600 {
+            if Some(pos) == a.destination {
+                break;
+            }
+            let obs = Observation {
+                tick: i as u32,
+                position: pos,
+                destination: a.destination,
+                opponent: Intel::None,
+            };
+            let w = Window::new(view, pos);
+            let (d, n, bytes) = counted_with(|| p.decide(&obs, &w));
+            tally.add(i, &d, n, bytes, p.memory());
+            let Some(m) = d.step else { break };
+            pos = pos.step(m);
+        }
+        tally.check(policy.name());
     }
 }
