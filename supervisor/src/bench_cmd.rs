@@ -157,16 +157,20 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
 /// `latency.png`: every agent's decision times (multi-process, inside the
 /// agent); `turn.png`: the turn times of both layouts and the overhead.
 fn pictures(report: &BenchReport, t: &BenchTimings, label: &str) -> [image::RgbImage; 2] {
+    let over = match &report.transports {
+        Some(t) => t.keys().cloned().collect::<Vec<_>>().join(" and "),
+        None => report.transport.clone(),
+    };
     let subtitle = format!(
-        "{label}, {} games, {} turns, {}",
-        report.games, report.turns, report.transport
+        "{label}, {} games, {} turns, {over}",
+        report.games, report.turns
     );
-    let draw = |title: &str, groups: Vec<(String, Vec<f64>)>| {
+    let draw = |title: &str, x_label: &str, groups: Vec<(String, Vec<f64>)>| {
         let refs: Vec<(&str, &[f64])> = groups
             .iter()
             .map(|(n, v)| (n.as_str(), v.as_slice()))
             .collect();
-        peg_viz::chart::latency_histogram(title, &subtitle, &refs)
+        peg_viz::chart::latency_histogram(title, &subtitle, x_label, &refs)
     };
     let decisions = t
         .decisions
@@ -185,9 +189,14 @@ fn pictures(report: &BenchReport, t: &BenchTimings, label: &str) -> [image::RgbI
     [
         draw(
             "peg bench: decision latency inside the agent (us)",
+            "decision time (us)",
             decisions,
         ),
-        draw("peg bench: turn time and per-turn overhead (us)", turns),
+        draw(
+            "peg bench: turn time and per-turn overhead (us)",
+            "time per turn (us)",
+            turns,
+        ),
     ]
 }
 

@@ -32,6 +32,28 @@ pub fn role_ink(label: &str) -> Color {
     }
 }
 
+/// Colours for groups that are not roles (turn and overhead per
+/// transport...), told apart in order; all readable on white.
+const CATEGORY_INKS: [Color; 6] = [
+    rgb(40, 90, 200),
+    rgb(230, 120, 20),
+    rgb(40, 150, 80),
+    rgb(130, 70, 170),
+    rgb(20, 140, 150),
+    rgb(120, 100, 80),
+];
+
+/// The colour of group `i` named `label`: its role's ink when it names a
+/// role, else the `i`-th category colour.
+pub fn group_ink(label: &str, i: usize) -> Color {
+    let l = label.to_ascii_lowercase();
+    if ["evader", "pursuer", "rover"].iter().any(|r| l.contains(r)) {
+        role_ink(label)
+    } else {
+        CATEGORY_INKS[i % CATEGORY_INKS.len()]
+    }
+}
+
 /// One line of a line chart.
 #[derive(Debug, Clone)]
 pub struct Series {
@@ -453,7 +475,12 @@ pub fn learn_chart(title: &str, points: &[RunPoint]) -> RgbImage {
 /// The latency histogram of `peg bench`: decision times in microseconds
 /// per agent (or per layout), overlaid; the range ends at the largest
 /// group's 99.5th percentile so that one slow outlier does not squash the rest.
-pub fn latency_histogram(title: &str, subtitle: &str, groups: &[(&str, &[f64])]) -> RgbImage {
+pub fn latency_histogram(
+    title: &str,
+    subtitle: &str,
+    x_label: &str,
+    groups: &[(&str, &[f64])],
+) -> RgbImage {
     let mut clip = 0.0f64;
     for (_, v) in groups {
         let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
@@ -466,10 +493,11 @@ pub fn latency_histogram(title: &str, subtitle: &str, groups: &[(&str, &[f64])])
     let hist = Histogram {
         title: title.to_string(),
         subtitle: subtitle.to_string(),
-        x_label: "decision time (us)".into(),
+        x_label: x_label.into(),
         groups: groups
             .iter()
-            .map(|(l, v)| (l.to_string(), role_ink(l), v.to_vec()))
+            .enumerate()
+            .map(|(i, (l, v))| (l.to_string(), group_ink(l, i), v.to_vec()))
             .collect(),
         bins: 40,
         clip_at: (clip > 0.0).then_some(clip),
@@ -658,7 +686,12 @@ mod tests {
     #[test]
     fn histogram_counts_land_in_bars() {
         let v: Vec<f64> = (0..1000).map(|i| f64::from(i % 100) + 0.5).collect();
-        let img = latency_histogram("latency", "", &[("evader", &v), ("pursuer", &[5.0; 10])]);
+        let img = latency_histogram(
+            "latency",
+            "",
+            "decision time (us)",
+            &[("evader", &v), ("pursuer", &[5.0; 10])],
+        );
         assert_eq!((img.width(), img.height()), (900, 520));
         assert!(distinct(&img) > 8);
         // Some bar pixels of the evader's colour (blended over white).
@@ -670,7 +703,7 @@ mod tests {
     fn empty_charts_do_not_panic() {
         let img = line_chart(&LineChart::default(), 400, 300);
         assert_eq!(img.width(), 400);
-        let img = latency_histogram("none", "", &[]);
+        let img = latency_histogram("none", "", "us", &[]);
         assert_eq!(img.height(), 520);
     }
     #[test]
@@ -698,5 +731,27 @@ mod tests {
         assert!(img.height() as i32 >= 2 * interval_panel_height(&panel("a")));
         let ink = rgb(40, 90, 200);
         assert!(img.pixels().any(|p| p.0 == [ink.0[0], ink.0[1], ink.0[2]]));
+    }
+
+    #[test]
+    fn groups_that_are_not_roles_get_distinct_inks() {
+        let names = [
+            "turn, in process",
+            "turn, iceoryx2",
+            "overhead, iceoryx2",
+            "turn, uds",
+            "overhead, uds",
+        ];
+        let inks: Vec<Color> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| group_ink(n, i))
+            .collect();
+        for a in 0..inks.len() {
+            for b in a + 1..inks.len() {
+                assert_ne!(inks[a], inks[b], "{} and {}", names[a], names[b]);
+            }
+        }
+        assert_eq!(group_ink("evader", 3), role_ink("evader"));
     }
 }
