@@ -5,8 +5,11 @@
 
 use crate::game::{self, GameOptions, Replay};
 use crate::result::{EndRecord, EventRecord, REPLAY_FORMAT, ReplayHeader, TickRecord};
+use peg_agent::Network;
+use peg_agent::policy::Player;
 use peg_viz::replay::{Event, EventKind, GameTrack, ReplayPicture};
 use peg_viz::{Marker, MarkerKind};
+use peg_world::scenario::Policy;
 use peg_world::scenario::{AgentRole, Origin};
 use peg_world::{Cell, Scenario, Terrain};
 use std::path::PathBuf;
@@ -220,26 +223,22 @@ pub fn check(replay: &Replay, label: &str) -> Result<Verdict, CheckError> {
         }
     }
     // Crash and `peg ctl` restarts continue from the agent's state and
-    // change nothing; a hang's missed ticks and another program's moves
-    // are not in the scenario, so such games cannot be played again.
-    if let Some(e) = replay.events.iter().find(|e| {
-        matches!(
-            e.event,
-            crate::result::EventKind::Replace | crate::result::EventKind::HangRestart
-        )
-    }) {
+    // change nothing. A replacement by `peg-agent [--policy NAME]` is
+    // played again by swapping the seat's player at the same tick boundary,
+    // continuing from the same state, as the new process did. A hang's
+    // missed ticks, or another program's moves, are not in the scenario.
+    if let Some(e) = replay
+        .events
+        .iter()
+        .find(|e| e.event == crate::result::EventKind::HangRestart)
+    {
         return Err(CheckError::Cannot(format!(
-            "at tick {} the {} was {} (`{}`); only games whose agents all played \
-             as the scenario says can be played again",
-            e.tick,
-            e.role,
-            match e.event {
-                crate::result::EventKind::Replace => "replaced",
-                _ => "restarted after a hang",
-            },
-            e.cmd
+            "at tick {} the {} was restarted after a hang (`{}`): its missed \
+             deadlines cannot be played again",
+            e.tick, e.role, e.cmd
         )));
     }
+    let mut swaps = Swaps::of(&replay.events, &s)?;
     let terrain = peg_world::build_terrain(&s, label)?;
     let digest = terrain.view().digest();
     if digest != h.terrain_sha256 {
@@ -257,7 +256,7 @@ pub fn check(replay: &Replay, label: &str) -> Result<Verdict, CheckError> {
         game: h.game.clone(),
         ..GameOptions::default()
     };
-    let report = game::play(&s, &terrain, label, &opts, &mut ())?;
+    let report = game::play(&s, &terrain, label, &opts, &mut swaps)?;
     // Through the same JSON as the recording, so that both sides read the
     // same (`null` entries of `Roles` read back as absent).
     let text = String::from_utf8(report.replay.expect("recorded").to_jsonl())
@@ -265,6 +264,70 @@ pub fn check(replay: &Replay, label: &str) -> Result<Verdict, CheckError> {
     let again = parse(&text, "the re-simulation")
         .map_err(|e| CheckError::Cannot(format!("the re-simulation does not read back: {e}")))?;
     Ok(compare(replay, &again))
+}
+
+/// The `peg ctl replace` events of a replay as the re-simulation plays
+/// them: at `tick`, before its decisions, `role`'s player becomes a new
+/// player of `policy` continuing from the old one's state.
+struct Swaps(Vec<(u32, AgentRole, Policy, Option<Network>)>);
+
+impl Swaps {
+    fn of(events: &[EventRecord], s: &Scenario) -> Result<Swaps, CheckError> {
+        let mut out = Vec::new();
+        for e in events {
+            if e.event != crate::result::EventKind::Replace {
+                continue;
+            }
+            let role = [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer]
+                .into_iter()
+                .find(|r| r.name() == e.role)
+                .ok_or_else(|| CheckError::Cannot(format!("an event of role `{}`", e.role)))?;
+            let words: Vec<&str> = e.cmd.split_whitespace().collect();
+            let program = words.first().map(std::path::Path::new);
+            if program.and_then(|p| p.file_name()) != Some(std::ffi::OsStr::new("peg-agent")) {
+                return Err(CheckError::Cannot(format!(
+                    "at tick {} the {} was replaced by `{}`, not a peg-agent: its moves \
+                     are not in the scenario",
+                    e.tick, e.role, e.cmd
+                )));
+            }
+            let named = words
+                .iter()
+                .position(|w| *w == "--policy")
+                .and_then(|i| words.get(i + 1).copied())
+                .or_else(|| words.iter().find_map(|w| w.strip_prefix("--policy=")));
+            let policy = match named {
+                Some(n) => n
+                    .parse::<Policy>()
+                    .map_err(|m| CheckError::Cannot(format!("the replacement `{}`: {m}", e.cmd)))?,
+                None => Player::scenario_policy(s, role).unwrap_or_default(),
+            };
+            let net = Network::load(&s.fis).map_err(|source| {
+                CheckError::Game(game::GameError::Network {
+                    label: "the replay's scenario".into(),
+                    source,
+                })
+            })?;
+            out.push((e.tick, role, policy, Some(net)));
+        }
+        Ok(Swaps(out))
+    }
+}
+
+impl game::Observer for Swaps {
+    fn before_tick(&mut self, tick: u32, host: &mut game::InProcess<'_>) {
+        for (at, role, policy, net) in &mut self.0 {
+            if *at != tick {
+                continue;
+            }
+            if let (Some(p), Some(net)) = (host.player_mut(*role), net.take()) {
+                let state = p.state();
+                let cfg = p.config().clone();
+                *p = Player::new(*policy, cfg, net);
+                p.restore(state);
+            }
+        }
+    }
 }
 
 /// The first difference between a recorded game and its re-simulation.

@@ -382,14 +382,26 @@ fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
         kinds(k + 1, lines.len()).iter().all(|k| k == "greedy"),
         "greedy after"
     );
-    // Such a replay cannot be played again from its scenario: exit 2, saying why.
+    // The replay is played again in one process, the pursuer's player
+    // swapped for a greedy one at the same tick: the same game.
     let o = peg(&["replay", "out/replay.jsonl", "--check"], dir.path());
-    assert_eq!(o.status.code(), Some(2), "{}", peg_tests::stderr(&o));
     assert!(
-        peg_tests::stderr(&o).contains("replaced"),
-        "{}",
+        o.status.success(),
+        "{}{}",
+        peg_tests::stdout(&o),
         peg_tests::stderr(&o)
     );
+    // (Without the swap the pursuer's later kinds would be fuzzy, not
+    // greedy, and the check would fail.) An edited end line is found.
+    let mut lines: Vec<&str> = replay.lines().collect();
+    let end = lines.pop().unwrap().to_string();
+    let hash = v["trajectory_hash"].as_str().unwrap();
+    let bad = end.replace(hash, &"0".repeat(hash.len()));
+    assert_ne!(bad, end);
+    lines.push(&bad);
+    std::fs::write(dir.path().join("edited.jsonl"), lines.join("\n") + "\n").unwrap();
+    let o = peg(&["replay", "edited.jsonl", "--check"], dir.path());
+    assert_eq!(o.status.code(), Some(1), "{}", peg_tests::stderr(&o));
     assert!(pids.iter().all(|&p| !alive(p)), "a process is left");
     assert_clean(&id);
 }
