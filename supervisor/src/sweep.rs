@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::Write as _;
+use std::os::fd::AsRawFd as _;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -42,6 +43,11 @@ pub enum SweepError {
         #[source]
         source: std::io::Error,
     },
+    /// Another `peg sweep` holds the results file.
+    #[error(
+        "{file}: another peg sweep is writing this file; wait for it to end, or give another --out"
+    )]
+    Busy { file: String },
     /// Syntax, types and unknown keys of the sweep file: toml's message
     /// carries the line and column.
     #[error("{file}: {message}")]
@@ -1224,6 +1230,21 @@ impl CsvOut {
             .append(true)
             .open(path)
             .map_err(io)?;
+        // One writer per results file: a second `peg sweep` on the same
+        // file would append the same games again (and could cut the
+        // first one's last line as torn). An advisory lock, taken before
+        // anything is cut or written; released when the file is closed.
+        // By hand (libc::flock) rather than `File::try_lock`, which needs a
+        // newer Rust than the workspace's rust-version.
+        // SAFETY: flock on a descriptor this function owns.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            let e = std::io::Error::last_os_error();
+            return Err(if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+                SweepError::Busy { file: name }
+            } else {
+                io(e)
+            });
+        }
         let keep = if ex.has_header { ex.valid_len } else { 0 };
         if file.metadata().map_err(io)?.len() != keep {
             file.set_len(keep).map_err(io)?;

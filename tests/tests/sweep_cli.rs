@@ -220,6 +220,43 @@ fn unplayable_terrains_refuse_the_sweep_or_are_skipped() {
     assert!(rows.iter().all(|r| r.contains("\"[30, 70]\"")), "{rows:?}");
 }
 
+/// Two `peg sweep`s on one results file: the second is refused (exit 2)
+/// while the first writes, and the file is left to the first.
+#[test]
+fn a_second_sweep_on_the_same_file_is_refused_while_the_first_writes() {
+    let dir = setup("scenario = \"tiny.toml\"\nseeds = { from = 1, to = 5000 }\n");
+    let d = dir.path();
+    let mut first = std::process::Command::new(peg_tests::bin("peg"))
+        .args(["sweep", "sweep.toml", "--out", "a.csv", "--jobs", "1"])
+        .current_dir(d)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::metadata(d.join("a.csv")).map_or(0, |m| m.len()) == 0 {
+        assert!(
+            std::time::Instant::now() < until,
+            "the first sweep never wrote"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let o = peg(&["sweep", "sweep.toml", "--out", "a.csv"], d);
+    let still_running = first.try_wait().unwrap().is_none();
+    first.kill().unwrap();
+    first.wait().unwrap();
+    assert!(
+        still_running,
+        "the first sweep ended before the second started"
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("another peg sweep is writing"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn learning_sweeps_equal_peg_learn() {
     let dir = setup("scenario = \"tiny.toml\"\nmode = \"single\"\nruns = 3\nseeds = [2]\n");
