@@ -1711,6 +1711,12 @@ mode = ["pe", "single"]
         assert!(!ex.torn);
         assert_eq!(ex.rows.len(), 3);
         assert_eq!(&ex.rows[2][4], "5");
+        // While it is open, nobody else may write it (`peg sweep` twice).
+        let busy = CsvOut::open(&path, &header, &ex)
+            .err()
+            .map(|e| e.to_string());
+        assert!(busy.is_some_and(|e| e.contains("another peg sweep")));
+        drop(out);
         // Another sweep's file is refused.
         let other: Vec<String> = ["key", "b", "seed", "mode", "ticks"]
             .map(String::from)
