@@ -45,6 +45,19 @@ pub enum StepKind {
     Planned,
 }
 
+impl StepKind {
+    /// Its name, as the replay spells it (`greedy`, `fuzzy`, ...).
+    pub const fn name(self) -> &'static str {
+        match self {
+            StepKind::Greedy => "greedy",
+            StepKind::Fuzzy => "fuzzy",
+            StepKind::Backtrack => "backtrack",
+            StepKind::Unwet => "unwet",
+            StepKind::Planned => "planned",
+        }
+    }
+}
+
 /// An agent's answer for one tick.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Decision {

@@ -169,16 +169,6 @@ const KINDS: [StepKind; 5] = [
     StepKind::Planned,
 ];
 
-fn kind_name(k: StepKind) -> &'static str {
-    match k {
-        StepKind::Greedy => "greedy",
-        StepKind::Fuzzy => "fuzzy",
-        StepKind::Backtrack => "backtrack",
-        StepKind::Unwet => "unwet",
-        StepKind::Planned => "planned",
-    }
-}
-
 fn print_row(name: &str, h: &Histogram<u64>) {
     if h.is_empty() {
         return;
@@ -277,7 +267,7 @@ fn table(games: &[Game], reps: usize) {
     header("fastest replay, by step kind:");
     for (i, h) in by_kind.iter().enumerate() {
         let (role, kind) = (ROLES[i / KINDS.len()], KINDS[i % KINDS.len()]);
-        print_row(&format!("{} {}", role.name(), kind_name(kind)), h);
+        print_row(&format!("{} {}", role.name(), kind.name()), h);
     }
     header("fastest replay, by obstacles in the 9 x 9:");
     for (i, h) in by_obstacles.iter().enumerate() {

@@ -230,7 +230,7 @@ pub fn picture(
     let pos = snap.map_or(d.position, |s| s.position);
     let off = |c: Cell| -> Offset { (c.x - pos.x, c.y - pos.y) };
     let kind = snap.map_or_else(|| action_kind(d.action), |s| Some(s.kind));
-    let kind_word = kind.map_or("no", kind_name);
+    let kind_word = kind.map_or("no", StepKind::name);
     let metarule = snap
         .and_then(|s| s.metarule)
         .map_or("no metarule".to_string(), |m| {
@@ -379,16 +379,6 @@ struct PanelCtx {
     role: AgentRole,
     learns: bool,
     intel: Option<Intel>,
-}
-
-fn kind_name(k: StepKind) -> &'static str {
-    match k {
-        StepKind::Greedy => "greedy",
-        StepKind::Fuzzy => "fuzzy",
-        StepKind::Backtrack => "backtrack",
-        StepKind::Unwet => "unwet",
-        StepKind::Planned => "planned",
-    }
 }
 
 fn action_kind(a: Action) -> Option<StepKind> {
