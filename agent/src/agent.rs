@@ -513,11 +513,32 @@ impl Agent {
         self.snapshot = None;
     }
 
-    /// Ends a decision begun with [`Agent::begin_plain`]: the rest of the delta.
-    pub(crate) fn end_plain(&mut self) {
+    /// Ends a decision begun with [`Agent::begin_plain`] that chose `step`
+    /// (of `kind`) toward `target`: its violations as the fuzzy agent counts
+    /// them (`SPEC §6.6`), the rest of the delta, and the answer (no time
+    /// delay: the baselines have no FIS delay output).
+    pub(crate) fn end_plain(
+        &mut self,
+        obs: &Observation,
+        target: Cell,
+        w: &Window<'_>,
+        step: Option<Move>,
+        kind: StepKind,
+    ) -> Decision {
+        let pos = obs.position;
+        let violations = step.map_or(0, |m| {
+            self.violations_toward(pos, target, obs.opponent, w, pos.step(m))
+        });
         self.delta.unwet = self.memory.unwet;
         self.delta.rng_pos = self.rng.word_pos();
         self.delta.pending = self.pending;
+        Decision {
+            step,
+            kind,
+            temp_destination: None,
+            violations,
+            delay_high: false,
+        }
     }
 
     /// The final target of `obs` (`SPEC §6.4` pass 1): the destination, or

@@ -617,18 +617,7 @@ impl Dstar {
             Some(m) => (Some(m), StepKind::Planned),
             None => (greedy::step(&self.agent, pos, heading, w), StepKind::Greedy),
         };
-        let violations = step.map_or(0, |m| {
-            self.agent
-                .violations_toward(pos, target, obs.opponent, w, pos.step(m))
-        });
-        self.agent.end_plain();
-        Decision {
-            step,
-            kind,
-            temp_destination: None,
-            violations,
-            delay_high: false,
-        }
+        self.agent.end_plain(obs, target, w, step, kind)
     }
 
     #[cfg(test)]

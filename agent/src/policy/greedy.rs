@@ -85,17 +85,6 @@ impl Greedy {
         let target = self.agent.final_target(obs);
         let heading = Heading::of(self.agent.config().role, obs.opponent, target);
         let step = step(&self.agent, pos, heading, w);
-        let violations = step.map_or(0, |m| {
-            self.agent
-                .violations_toward(pos, target, obs.opponent, w, pos.step(m))
-        });
-        self.agent.end_plain();
-        Decision {
-            step,
-            kind: StepKind::Greedy,
-            temp_destination: None,
-            violations,
-            delay_high: false,
-        }
+        self.agent.end_plain(obs, target, w, step, StepKind::Greedy)
     }
 }
