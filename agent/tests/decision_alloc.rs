@@ -162,21 +162,23 @@ fn agent(s: &Scenario, role: AgentRole) -> Agent {
 
 #[test]
 fn a_rover_allocates_only_when_its_memory_grows() {
-    rover_walk(Mode::Single, "rover");
+    rover_walk(Mode::Single, "rover", Policy::Fuzzy);
 }
 
 /// The same with R-learning on (`single-learn`): the learner's update
 /// and the reward's ranking run inside the decision.
 #[test]
 fn a_learning_rover_allocates_only_when_its_memory_grows() {
-    rover_walk(Mode::SingleLearn, "learning rover");
+    rover_walk(Mode::SingleLearn, "learning rover", Policy::Fuzzy);
 }
 
-fn rover_walk(mode: Mode, what: &str) {
+/// A rover of `policy` walks the default scenario along its own moves.
+fn rover_walk(mode: Mode, what: &str, policy: Policy) {
     let (s, t) = setup(mode);
     let view = t.view();
     let a = s.game_agents().unwrap()[0];
-    let mut rover = agent(&s, AgentRole::Rover);
+    let cfg = AgentConfig::from_scenario(&s, AgentRole::Rover).expect("agent plays");
+    let mut rover = Player::new(policy, cfg, Network::load(&s.fis).expect("shipped systems"));
     let mut pos = a.start;
     let mut tally = Tally::default();
     for i in 0..600 {
@@ -190,7 +192,7 @@ fn rover_walk(mode: Mode, what: &str) {
             opponent: Intel::None,
         };
         let w = Window::new(view, pos);
-        let (d, n, bytes) = counted(&mut rover, &obs, &w);
+        let (d, n, bytes) = counted_with(|| rover.decide(&obs, &w));
         tally.add(i, &d, n, bytes, rover.memory());
         let Some(m) = d.step else { break };
         pos = pos.step(m);
@@ -251,29 +253,6 @@ fn evader_and_pursuer_allocate_only_when_their_memory_grows() {
 #[test]
 fn the_baseline_policies_allocate_only_when_their_memory_grows() {
     for policy in [Policy::Greedy, Policy::Dstar] {
-        let (s, t) = setup(Mode::Single);
-        let view = t.view();
-        let a = s.game_agents().unwrap()[0];
-        let cfg = AgentConfig::from_scenario(&s, AgentRole::Rover).expect("agent plays");
-        let mut p = Player::new(policy, cfg, Network::load(&s.fis).expect("shipped systems"));
-        let mut pos = a.start;
-        let mut tally = Tally::default();
-        for i in 0..600 {
-            if Some(pos) == a.destination {
-                break;
-            }
-            let obs = Observation {
-                tick: i as u32,
-                position: pos,
-                destination: a.destination,
-                opponent: Intel::None,
-            };
-            let w = Window::new(view, pos);
-            let (d, n, bytes) = counted_with(|| p.decide(&obs, &w));
-            tally.add(i, &d, n, bytes, p.memory());
-            let Some(m) = d.step else { break };
-            pos = pos.step(m);
-        }
-        tally.check(policy.name());
+        rover_walk(Mode::Single, policy.name(), policy);
     }
 }
