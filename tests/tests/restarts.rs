@@ -9,7 +9,14 @@ use peg_tests::{
     agent_cmd, alive, assert_clean, bin, comparable, game_id, json, peg, pid_of, signal,
 };
 use serde_json::Value;
-use std::process::Command;
+
+/// `peg ctl --game ID ARGS...` on a running game; it must succeed.
+fn ctl(id: &str, args: &[&str]) {
+    let mut all = vec!["ctl", "--game", id];
+    all.extend_from_slice(args);
+    let o = peg(&all, std::path::Path::new("."));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
 
 fn restarts(v: &Value, role: &str) -> u64 {
     v["agents"][role]["restarts"].as_u64().unwrap()
@@ -201,11 +208,7 @@ fn a_sigkilled_evader_is_restarted_and_the_game_is_unchanged() {
 #[test]
 fn peg_ctl_restart_restarts_at_a_tick_boundary() {
     let v = live_game("ctl-restart", |id, _| {
-        let o = Command::new(bin("peg"))
-            .args(["ctl", "--game", id, "restart", "pursuer"])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        ctl(id, &["restart", "pursuer"]);
     });
     assert_eq!(restarts(&v, "pursuer"), 1);
     assert_eq!(restarts(&v, "evader"), 0);
@@ -325,19 +328,10 @@ fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
         &["--mode", "pe", "--turn-delay-ms", "5", "--out", "out"],
         10,
         |id, _| {
-            let o = Command::new(bin("peg"))
-                .args([
-                    "ctl",
-                    "--game",
-                    id,
-                    "replace",
-                    "pursuer",
-                    "--cmd",
-                    "peg-agent --policy greedy",
-                ])
-                .output()
-                .unwrap();
-            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            ctl(
+                id,
+                &["replace", "pursuer", "--cmd", "peg-agent --policy greedy"],
+            );
         },
     );
     let events = v["events"].as_array().expect("events");
@@ -457,19 +451,10 @@ fn an_agent_dying_after_its_answer_leaves_the_others_turn_alone() {
 #[test]
 fn a_replacement_that_fails_leaves_the_previous_agent_playing() {
     let v = live_game("replace-bogus", |id, _| {
-        let o = Command::new(bin("peg"))
-            .args([
-                "ctl",
-                "--game",
-                id,
-                "replace",
-                "evader",
-                "--cmd",
-                "peg-agent --policy bogus",
-            ])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        ctl(
+            id,
+            &["replace", "evader", "--cmd", "peg-agent --policy bogus"],
+        );
     });
     let events = v["events"].as_array().expect("events");
     assert_eq!(events.len(), 1, "{v}");
