@@ -7,6 +7,7 @@
 use crate::geometry::Cell;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
+use std::sync::OnceLock;
 
 /// A three-valued attribute class: armour, camouflage, lethality, penetrability (`SPEC §2`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -115,13 +116,27 @@ pub fn height_class(h: f32) -> u8 {
 }
 
 /// A terrain that owns its layers. All queries go through [`Terrain::view`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Terrain {
     width: u32,
     height: u32,
     heights: Vec<f32>,
     regions: Vec<u8>,
     obstacles: Vec<u8>,
+    /// [`TerrainView::digest`] of these layers, computed on first use: a
+    /// game asks for it several times (value files, the world's check,
+    /// the replay header), and at 3000 x 3000 each costs ~55 ms.
+    digest: OnceLock<String>,
+}
+
+/// Equal layers are equal terrains, whether their digest was asked yet or not.
+impl PartialEq for Terrain {
+    fn eq(&self, o: &Terrain) -> bool {
+        (self.width, self.height) == (o.width, o.height)
+            && self.heights == o.heights
+            && self.regions == o.regions
+            && self.obstacles == o.obstacles
+    }
 }
 
 /// Why a set of layers does not form a terrain.
@@ -207,6 +222,7 @@ impl Terrain {
             heights,
             regions,
             obstacles,
+            digest: OnceLock::new(),
         })
     }
 
@@ -218,6 +234,7 @@ impl Terrain {
             heights: &self.heights,
             regions: &self.regions,
             obstacles: &self.obstacles,
+            digest: Some(&self.digest),
         }
     }
 
@@ -232,6 +249,7 @@ impl Terrain {
     /// Mutable layers, for tests that alter one cell.
     #[cfg(test)]
     pub(crate) fn layers_mut(&mut self) -> (&mut [f32], &mut [u8], &mut [u8]) {
+        self.digest.take();
         (&mut self.heights, &mut self.regions, &mut self.obstacles)
     }
 }
@@ -245,6 +263,9 @@ pub struct TerrainView<'a> {
     heights: &'a [f32],
     regions: &'a [u8],
     obstacles: &'a [u8],
+    /// The owning [`Terrain`]'s digest cache; `None` for layers owned
+    /// elsewhere (shared memory), whose digest is computed each time.
+    digest: Option<&'a OnceLock<String>>,
 }
 
 impl<'a> TerrainView<'a> {
@@ -264,6 +285,7 @@ impl<'a> TerrainView<'a> {
             heights,
             regions,
             obstacles,
+            digest: None,
         })
     }
 
@@ -340,6 +362,13 @@ impl<'a> TerrainView<'a> {
     /// SHA-256 over the size and every layer's bytes (little-endian heights):
     /// equal terrains have equal digests on every machine.
     pub fn digest(&self) -> String {
+        match self.digest {
+            Some(cache) => cache.get_or_init(|| self.compute_digest()).clone(),
+            None => self.compute_digest(),
+        }
+    }
+
+    fn compute_digest(&self) -> String {
         let mut h = Sha256::new();
         h.update(b"peg-terrain-v1");
         h.update(self.width.to_le_bytes());
@@ -464,5 +493,23 @@ mod tests {
         assert_eq!(a.view().digest(), b.view().digest());
         b.layers_mut().2[0] = 1;
         assert_ne!(a.view().digest(), b.view().digest());
+    }
+
+    #[test]
+    fn the_cached_digest_is_the_digest_of_the_layers() {
+        let t = tiny();
+        let v = t.view();
+        let cached = (v.digest(), v.digest());
+        let bare = TerrainView::new(
+            v.width(),
+            v.height(),
+            v.heights(),
+            v.regions(),
+            v.obstacles(),
+        )
+        .unwrap()
+        .digest();
+        assert_eq!(cached, (bare.clone(), bare));
+        assert_eq!(t.clone(), tiny(), "the cache is not part of equality");
     }
 }
