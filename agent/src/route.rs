@@ -51,9 +51,9 @@ pub(crate) struct RouteFinder {
     /// The move (index into [`Move::ALL`]) that reached the cell.
     from: Vec<u8>,
     generation: u32,
-    /// `(f, Reverse(g), cell)`, least first: ties to the larger cost from
+    /// [`open_key`]s, least first: by `f`, ties to the larger cost from
     /// the start, then to the lower cell index.
-    open: BinaryHeap<Reverse<(u32, Reverse<u32>, u32)>>,
+    open: BinaryHeap<Reverse<u128>>,
     /// The cells from the start to the search's end, walked back.
     path: Vec<usize>,
     /// Cells the last search expanded (0 when none ran).
@@ -168,14 +168,11 @@ impl RouteFinder {
         self.open.clear();
         let goal = self.map.cell(gi);
         self.set_g(s, 0);
-        self.open.push(Reverse((
-            heuristic(self.map.cell(s), goal),
-            Reverse(0),
-            s as u32,
-        )));
+        self.open
+            .push(Reverse(open_key(heuristic(self.map.cell(s), goal), 0, s)));
         self.expanded = 0;
-        while let Some(Reverse((_, Reverse(gu), u))) = self.open.pop() {
-            let u = u as usize;
+        while let Some(Reverse(key)) = self.open.pop() {
+            let (gu, u) = (!(key >> 32) as u32, key as u32 as usize);
             if gu != self.g(u) {
                 continue; // a stale entry: u was reached more cheaply since
             }
@@ -215,7 +212,7 @@ impl RouteFinder {
                 self.set_g(j, gj);
                 self.from[j] = k as u8;
                 let f = gj.saturating_add(heuristic(c, goal));
-                self.open.push(Reverse((f, Reverse(gj), j as u32)));
+                self.open.push(Reverse(open_key(f, gj, j)));
             }
         }
     }
@@ -232,6 +229,13 @@ impl RouteFinder {
                 self.map.run_is_plain(c, m1, n1) && self.map.run_is_plain(turn, m2, n2)
             })
     }
+}
+
+/// An open-list entry as one integer, so that the heap compares one key:
+/// `f` first, then the larger `g`, then the lower cell index.
+#[inline]
+fn open_key(f: u32, g: u32, i: usize) -> u128 {
+    (u128::from(f) << 64) | (u128::from(!g) << 32) | i as u128
 }
 
 impl Shape {

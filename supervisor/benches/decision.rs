@@ -18,7 +18,9 @@
 //! 3. The same observations replayed into each policy (`fuzzy`, `greedy`,
 //!    `dstar`, docs/policies.md): a table of their decision times per role.
 //!    The other policies see the fuzzy agent's cells, one Moore step apart,
-//!    as if they had made its moves.
+//!    as if they had made its moves. The row `first-spec` is the fuzzy
+//!    agent with peg's first specification's `[decision]` settings (no
+//!    route, no avoidance): what the route's cost is measured against.
 //! 4. Criterion then measures the mean decision time per role on the same
 //!    replays (one criterion iteration = one decision; the fresh agent
 //!    built at the start of each replay is not timed), and per policy and
@@ -36,7 +38,9 @@ use peg_agent::{
     Agent, AgentConfig, Decision, Network, Observation, Player, Policy, StepKind, Window,
 };
 use peg_supervisor::{PlayerFault, Players, Proposal, Referee};
-use peg_world::scenario::{AgentRole, FisSettings};
+use peg_world::scenario::{
+    AgentRole, Avoid, DecisionSettings, FisSettings, Route, SeparationWeights,
+};
 use peg_world::{Mode, Scenario, Terrain, TerrainView, build_terrain};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -285,15 +289,36 @@ fn table(games: &[Game], reps: usize) {
 
 /// Replays `run`'s observations into a fresh player of `policy`, passing
 /// each decision's time to `time`.
-fn replay_policy(run: &Run, view: TerrainView<'_>, policy: Policy, mut time: impl FnMut(Duration)) {
+fn replay_policy(run: &Run, view: TerrainView<'_>, seat: Seat, mut time: impl FnMut(Duration)) {
     let net = Network::load(&run.fis).expect("shipped systems load");
-    let mut p = Player::new(policy, run.cfg.clone(), net);
+    let mut cfg = run.cfg.clone();
+    if seat.first_spec {
+        first_specification(&mut cfg.decision);
+    }
+    let mut p = Player::new(seat.policy, cfg, net);
     for obs in &run.obs {
         let w = Window::new(view, obs.position);
         let t = Instant::now();
         black_box(p.decide(black_box(obs), &w));
         time(t.elapsed());
     }
+}
+
+/// A policy, and for the fuzzy one whether it runs as the first
+/// specification (no route, no avoidance, shared separation weights): the
+/// figure a route's cost is measured against in the same run.
+#[derive(Clone, Copy)]
+struct Seat {
+    policy: Policy,
+    first_spec: bool,
+}
+
+/// The `[decision]` settings of peg's first specification
+/// (docs/model.md, "Departures").
+fn first_specification(d: &mut DecisionSettings) {
+    d.route = Route::Straight;
+    d.avoid = Avoid::None;
+    d.separation = SeparationWeights::Share;
 }
 
 /// Decision times of every policy on the recorded observations: the
@@ -304,17 +329,30 @@ fn policies(games: &[Game], reps: usize) {
         "{:<18} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
         "policy role", "decisions", "p50 µs", "p90 µs", "p99 µs", "max µs", "p99/p50"
     );
-    for policy in Policy::ALL {
+    let first = Seat {
+        policy: Policy::Fuzzy,
+        first_spec: true,
+    };
+    let seats = Policy::ALL.map(|policy| Seat {
+        policy,
+        first_spec: false,
+    });
+    for seat in std::iter::once(first).chain(seats) {
+        let name = if seat.first_spec {
+            "first-spec"
+        } else {
+            seat.policy.name()
+        };
         for role in ROLES {
             let mut h = histogram();
             for g in games {
                 let view = g.terrain.view();
                 for run in g.runs.iter().filter(|r| r.cfg.role == role) {
-                    replay_policy(run, view, policy, |_| {});
+                    replay_policy(run, view, seat, |_| {});
                     let mut best = vec![u64::MAX; run.obs.len()];
                     for _ in 0..reps {
                         let mut i = 0;
-                        replay_policy(run, view, policy, |took| {
+                        replay_policy(run, view, seat, |took| {
                             let ns = u64::try_from(took.as_nanos()).unwrap_or(u64::MAX).max(1);
                             best[i] = best[i].min(ns);
                             i += 1;
@@ -325,7 +363,7 @@ fn policies(games: &[Game], reps: usize) {
                     }
                 }
             }
-            print_row(&format!("{} {}", policy.name(), role.name()), &h);
+            print_row(&format!("{name} {}", role.name()), &h);
         }
     }
     println!();

@@ -32,11 +32,13 @@ impl std::fmt::Display for Cell {
 }
 
 impl Cell {
+    #[inline]
     pub const fn new(x: i32, y: i32) -> Self {
         Cell { x, y }
     }
 
     /// The neighbour reached by `m`.
+    #[inline]
     pub const fn step(self, m: Move) -> Cell {
         let (dx, dy) = m.delta();
         Cell {
@@ -46,6 +48,7 @@ impl Cell {
     }
 
     /// Chebyshev distance: "inside an `n x n` zone" is `chebyshev <= (n-1)/2` (`SPEC §1`).
+    #[inline]
     pub fn chebyshev(self, o: Cell) -> i32 {
         (self.x - o.x).abs().max((self.y - o.y).abs())
     }
@@ -124,6 +127,7 @@ impl Move {
     }
 
     /// `(dx, dy)` with `y` growing north.
+    #[inline]
     pub const fn delta(self) -> (i32, i32) {
         match self {
             Move::E => (1, 0),

@@ -51,6 +51,7 @@ impl Region {
         self as u8
     }
 
+    #[inline]
     pub const fn from_code(c: u8) -> Option<Region> {
         match c {
             0 => Some(Region::Go),
@@ -84,6 +85,7 @@ impl ObstacleType {
         }
     }
 
+    #[inline]
     pub const fn from_layer_value(v: u8) -> Option<ObstacleType> {
         match v {
             1 => Some(ObstacleType::Type1),
@@ -314,6 +316,7 @@ impl<'a> TerrainView<'a> {
     }
 
     /// Row-major index of an on-grid cell.
+    #[inline]
     pub fn index(&self, c: Cell) -> Option<usize> {
         self.contains(c)
             .then(|| c.y as usize * self.width as usize + c.x as usize)
@@ -327,23 +330,27 @@ impl<'a> TerrainView<'a> {
     }
 
     /// Height in `[0, 1]`; off-grid cells read as 0.
+    #[inline]
     pub fn height_at(&self, c: Cell) -> f32 {
         self.index(c).map_or(0.0, |i| self.heights[i])
     }
 
     /// Region; off-grid cells behave as no-go (`SPEC §1`).
+    #[inline]
     pub fn region(&self, c: Cell) -> Region {
         self.index(c)
             .and_then(|i| Region::from_code(self.regions[i]))
             .unwrap_or(Region::NoGo)
     }
 
+    #[inline]
     pub fn obstacle(&self, c: Cell) -> Option<ObstacleType> {
         self.index(c)
             .and_then(|i| ObstacleType::from_layer_value(self.obstacles[i]))
     }
 
     /// On the grid, not no-go, no obstacle (`SPEC §2`: an obstacle cell is never enterable).
+    #[inline]
     pub fn is_enterable(&self, c: Cell) -> bool {
         match self.index(c) {
             Some(i) => self.obstacles[i] == 0 && self.regions[i] != Region::NoGo.code(),
