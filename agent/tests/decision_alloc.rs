@@ -1,4 +1,4 @@
-//! Allocation in the decision's hot path (issue 4): a counting global
+//! Allocation in the decision's hot path: a counting global
 //! allocator (this test binary only) counts the allocations each
 //! `Agent::decide` makes while agents walk the default scenario along
 //! their own moves.

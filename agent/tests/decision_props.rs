@@ -1,4 +1,4 @@
-//! Property test of the decision (issue 4): on any observation a valid
+//! Property test of the decision: on any observation a valid
 //! world can produce, `Agent::decide` (and the other policies' `decide`,
 //! `Player`) never panics, never moves onto a cell that is not enterable,
 //! and allocates a bounded number of times; and a player restored from

@@ -1,6 +1,6 @@
 //! Whatever bytes an agent process sends as its move, the supervisor's
-//! side of the wire cannot panic (issue 7: "nothing an agent sends can
-//! crash the supervisor"): reading the answer, reading the state delta,
+//! side of the wire cannot panic (nothing an agent sends can crash the
+//! supervisor): reading the answer, reading the state delta,
 //! applying it to the supervisor's copy of the agent's state and encoding
 //! that state for a restart either work or return an error.
 

@@ -1,4 +1,4 @@
-//! Decision latency per role on the default scenario (issue 4, "Speed").
+//! Decision latency per role on the default scenario (docs/performance.md).
 //!
 //! `cargo bench -p peg-supervisor --bench decision`
 //!

@@ -26,7 +26,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Run one game (modes single and pe, in this process) and print its result.
+    /// Run one game (modes single and pe; world and agents as processes, or --in-process) and print its result.
     Run(run_cmd::RunArgs),
     /// Run the same game N times, each run learning from the previous one's values.
     Learn(learn_cmd::LearnArgs),
@@ -40,7 +40,7 @@ enum Command {
     Render(render_cmd::RenderArgs),
     /// Re-render a recorded game (map.png, distance.png, game.gif), check it, export MCAP.
     Replay(replay_cmd::ReplayArgs),
-    /// Act on a running game: status (restart and replace to come).
+    /// Act on a running game: status, restart an agent, replace an agent by another program.
     Ctl(ctl_cmd::CtlArgs),
     /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
     Fis(fis_cmd::FisArgs),

@@ -196,7 +196,7 @@ impl Default for RestartPolicy {
 const SENT_KEPT: usize = 1024;
 
 /// How often a wait for answers looks at the agents' processes: a death
-/// is noticed within this (issue 7: "within a few milliseconds").
+/// is noticed within this: a few milliseconds (docs/processes.md, "Restarts").
 pub const DEATH_POLL: Duration = Duration::from_millis(2);
 
 /// One process of the game, as `peg ctl status` shows it.
@@ -348,8 +348,8 @@ struct Seat {
 impl Seat {
     /// Takes every message waiting on `move/<role>`: each good MOVE's delta
     /// goes into the state copy, and the answer to `seq` is kept. Anything
-    /// else an agent sends refuses this tick's answer (issue 7: rejected
-    /// and counted, never fatal): another kind of message, an answer to no
+    /// else an agent sends refuses this tick's answer (rejected and
+    /// counted, never fatal): another kind of message, an answer to no
     /// request, an answer to `seq` for another tick or that cannot be read.
     fn drain(&mut self, seq: u64) {
         while let Ok(Some(m)) = self.moves.receive() {
@@ -439,7 +439,7 @@ pub struct TurnStats {
     /// From the first observation sent to the last answer in.
     pub turn: Timing,
     /// From an agent's death noticed (within [`DEATH_POLL`]) to its
-    /// restarted process's answer in (issue 7's recovery benchmark).
+    /// restarted process's answer in (the recovery benchmark, docs/performance.md).
     pub recovery: Timing,
     /// Turn time minus the slower agent's own decision time.
     pub overhead: Timing,
@@ -576,7 +576,7 @@ impl MultiProcess {
     /// (crash or hang) beyond the policy's limit is an error instead.
     ///
     /// A restarted process that dies before it attaches is one more crash:
-    /// it is restarted again, against the same limit (issue 19). Only a
+    /// it is restarted again, against the same limit. Only a
     /// replacement that dies so is an error (the caller puts the previous
     /// program back).
     fn restart(
@@ -742,7 +742,7 @@ impl MultiProcess {
         Ok(None)
     }
 
-    /// Restarts the world process after it died (issue 7): the agents keep
+    /// Restarts the world process after it died: the agents keep
     /// the terrain sample they hold (samples stay readable after their
     /// publisher is gone), the new world publishes the same terrain —
     /// checked against the digest again — and gets the last committed state.

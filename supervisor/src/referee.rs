@@ -2,8 +2,8 @@
 //! move it on, tick by tick, whatever the process layout.
 //!
 //! The referee owns no agent. It asks for moves through [`Players`], which
-//! the in-process host ([`crate::game::InProcess`]) implements today and a
-//! shared-memory host will implement later, and treats every answer as
+//! every host implements (in process, [`crate::game::InProcess`]; agent
+//! processes over iceoryx2 or Unix sockets), and treats every answer as
 //! untrusted: a proposal is a raw target cell, checked here (one Moore step
 //! onto an enterable cell) before it is applied.
 //!
@@ -27,8 +27,8 @@ pub const MAX_AGENTS: usize = 2;
 /// First bytes hashed into `trajectory_hash`; bump when what is hashed changes.
 pub const HASH_PREFIX: &[u8] = b"peg-trajectory-v1";
 
-/// What a player answers for one tick: a raw target cell, as an agent (or
-/// an agent process, later) proposes it, plus the decision's bookkeeping.
+/// What a player answers for one tick: a raw target cell, as an agent or
+/// an agent process proposes it, plus the decision's bookkeeping.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Proposal {
     /// The cell the agent wants to enter, `None` when it has no legal move
@@ -50,7 +50,7 @@ pub enum PlayerFault {
     Missed,
     /// The answer came but cannot stand (unreadable, for another tick, or
     /// implausible): the agent stays, the answer is counted in
-    /// `rejected_moves` (issue 7: a hostile agent cannot hurt the game).
+    /// `rejected_moves` (a hostile agent cannot hurt the game).
     #[error("sent an answer that was refused ({0:?})")]
     Refused(Rejection),
     /// The player is gone and cannot be asked again; the game cannot go on.

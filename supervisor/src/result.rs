@@ -188,7 +188,7 @@ fn is_zero(n: &u32) -> bool {
     *n == 0
 }
 
-/// What the supervisor did to a process during a game (issue 7).
+/// What the supervisor did to a process during a game (docs/processes.md, "Restarts").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {

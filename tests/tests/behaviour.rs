@@ -1,5 +1,4 @@
-//! The agent's behaviour over many seeds (issue 4, "Behaviour that must
-//! hold"), played by the real referee in process. Heavier than the unit
+//! The agent's behaviour over many seeds, played by the real referee in process. Heavier than the unit
 //! tests; each test prints the figures it measured (`--nocapture`).
 
 use peg_supervisor::{GameOptions, Observer, Outcome, play};

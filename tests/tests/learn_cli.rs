@@ -1,4 +1,4 @@
-//! End-to-end: learning across runs (issue 5): `peg learn` equals the same
+//! End-to-end: learning across runs: `peg learn` equals the same
 //! runs made one `peg run --values` at a time (the saved values are the
 //! whole state), equal games write equal value files, and damaged or
 //! mismatched value files are refused (exit 2) without being overwritten.

@@ -1,4 +1,4 @@
-//! End-to-end: `peg sweep` (issue 10): the rows do not depend on `--jobs`,
+//! End-to-end: `peg sweep`: the rows do not depend on `--jobs`,
 //! a stopped sweep resumes to the same rows (a torn last line included),
 //! learning sweeps equal `peg learn`, bad input exits 2 naming the file and
 //! line and writes nothing, and `--summary` computes what a hand

@@ -1,4 +1,4 @@
-//! No input makes the scenario parser panic (issue 2, "Bad input"): random
+//! No input makes the scenario parser panic: random
 //! bytes, random text, and valid scenario files with bytes flipped, cut or
 //! spliced. Every outcome is `Ok` or an error that names the file.
 

@@ -1,6 +1,6 @@
 //! `peg-hostile-agent`: a broken or hostile agent process for the
-//! end-to-end tests (issue 7: "an agent binary that sends garbage is
-//! rejected move by move; the game still finishes").
+//! end-to-end tests: an agent binary that sends garbage is rejected move
+//! by move, and the game still finishes.
 //!
 //! It joins a game as `peg-agent` does (same appended `--game ID --role
 //! ROLE`, a correct hello, so the supervisor admits it) and then answers
