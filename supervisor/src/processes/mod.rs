@@ -1,0 +1,475 @@
+//! The multi-process host (`docs/processes.md`): one process per role,
+//! iceoryx2 shared memory between them, the same [`Referee`] as in process.
+//!
+//! [`MultiProcess::start`] claims the game's iceoryx2 domain (removing what
+//! killed games left), writes the resolved scenario for the world, opens
+//! the supervisor's services, spawns `peg-world`, waits for the terrain,
+//! checks its digest against its own, spawns one `peg-agent` per role and
+//! waits for each hello. Per tick, [`Players::decide_all`] publishes every
+//! observation first, then waits (spin, then block on an event) until all
+//! answers are in or the per-turn deadline passes: a late agent stays put,
+//! counted in `missed_deadlines`. Every wait has a deadline. Dropping the
+//! host stops the processes (stop message, then SIGKILL), reaps them and
+//! removes the domain's files.
+//!
+//! Learning modes: each agent process owns its learner during the game, as
+//! in process. Its start values go to it after its hello (`values/<role>`,
+//! a value file's bytes: the loaded file's learner, or new values from the
+//! agent's own stream, drawn here with the same code); at the end a FINISH
+//! observation carries its final cell, the agent makes its last update and
+//! sends its learner back (`learned/<role>`), and the supervisor checks and
+//! saves it like the in-process learners (`learning::save`).
+//!
+//! The host is split along its phases: [`start`] (claim the domain, start
+//! the world, attach the agents; stop them), [`turn`] (one turn: every
+//! observation out, every answer in; the game's end), [`restart`] (dead,
+//! hung or replaced agents, a dead world), [`ctl`] (`peg ctl` requests at
+//! tick boundaries) and [`proc`] (a child process).
+
+mod ctl;
+mod proc;
+mod restart;
+mod start;
+mod turn;
+
+use ctl::CtlServer;
+pub use ctl::ctl_request;
+pub(crate) use proc::{Proc, reap_within};
+
+use crate::game::{GameError, Host, Timing};
+use crate::learning;
+use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
+use crate::result::DecisionUs;
+use crate::result::{EventKind, EventRecord};
+use crate::transport::{self, ProcessHost, agent_err};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use peg_agent::{AgentState, Observation, wire};
+use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
+use peg_learner::{Learner, Rates};
+use peg_world::scenario::AgentRole;
+use peg_world::shm::{
+    self, GameState, MoveMsg, ObsMsg, SchemaError, TerrainHeader, move_kind, outcome_code,
+    services, world_event,
+};
+use peg_world::{Cell, Scenario, Terrain};
+use std::io::{BufRead, BufReader, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ExitStatus};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Why a multi-process game could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum ProcessError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("cannot start the {role} process `{cmd}`: {source}")]
+    Spawn {
+        role: String,
+        cmd: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the {role} process `{cmd}` exited ({status}) before it attached")]
+    Exited {
+        role: String,
+        cmd: String,
+        status: String,
+    },
+    #[error("the {role} process `{cmd}` did not attach within {ms} ms")]
+    AttachTimeout { role: String, cmd: String, ms: u64 },
+    #[error("the {role} process `{cmd}` (peg-agent {version}): {source}")]
+    Protocol {
+        role: String,
+        cmd: String,
+        version: String,
+        #[source]
+        source: SchemaError,
+    },
+    #[error(
+        "the world's terrain (sha256 {world}) differs from the supervisor's ({ours}): peg and peg-world are different builds"
+    )]
+    TerrainMismatch { world: String, ours: String },
+    #[error("{0}")]
+    Schema(#[from] SchemaError),
+    #[error("interrupted")]
+    Interrupted,
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("the command line for the {0} is empty")]
+    EmptyCommand(String),
+    #[error(transparent)]
+    Game(#[from] GameError),
+}
+
+/// The programs to start, each a full command line (program and its own
+/// options); the supervisor appends `--game ID` and the rest.
+#[derive(Debug, Clone)]
+pub struct Commands {
+    pub world: Vec<String>,
+    pub rover: Vec<String>,
+    pub evader: Vec<String>,
+    pub pursuer: Vec<String>,
+}
+
+impl Commands {
+    /// `peg-world` and `peg-agent` from `dir` (normally the folder of `peg`).
+    pub fn beside(dir: &Path) -> Commands {
+        let p = |n: &str| vec![dir.join(n).display().to_string()];
+        Commands {
+            world: p("peg-world"),
+            rover: p("peg-agent"),
+            evader: p("peg-agent"),
+            pursuer: p("peg-agent"),
+        }
+    }
+
+    /// Splits a `--*-cmd` value into words (whitespace, no quoting).
+    pub fn split(line: &str) -> Vec<String> {
+        line.split_whitespace().map(str::to_string).collect()
+    }
+
+    /// Splits `line` like [`Commands::split`]; a bare `peg-agent` or
+    /// `peg-world` (no folder) means the one beside the running `peg`, as
+    /// the default commands do (`peg ctl replace --cmd "peg-agent ..."`).
+    pub fn split_beside_peg(line: &str) -> Vec<String> {
+        let mut argv = Commands::split(line);
+        if let Some(prog) = argv.first_mut()
+            && (prog == "peg-agent" || prog == "peg-world")
+            && let Some(dir) = std::env::current_exe()
+                .ok()
+                .and_then(|e| e.parent().map(Path::to_path_buf))
+            && dir.join(&*prog).exists()
+        {
+            *prog = dir.join(&*prog).display().to_string();
+        }
+        argv
+    }
+
+    /// The command line of `role`'s agent.
+    pub(crate) fn agent(&self, role: AgentRole) -> &[String] {
+        match role {
+            AgentRole::Rover => &self.rover,
+            AgentRole::Evader => &self.evader,
+            AgentRole::Pursuer => &self.pursuer,
+        }
+    }
+}
+
+/// How to launch the processes of a game.
+#[derive(Debug, Clone)]
+pub struct Launch {
+    pub game: String,
+    pub commands: Commands,
+    /// Longest wait for the world's terrain and for each agent's hello.
+    pub attach_timeout: Duration,
+    /// The per-turn decision deadline (`--deadline-ms`).
+    pub deadline: Duration,
+    /// How long the supervisor spins (yielding) before blocking on answers.
+    pub spin: Duration,
+    /// Base folder of the iceoryx2 domains (`peg_ipc::BASE_DIR`).
+    pub base: PathBuf,
+    /// What to do when an agent process dies (`docs/processes.md`, "Restarts").
+    pub restart: RestartPolicy,
+}
+
+/// Restarts of agent processes that die or hang during a game: each is
+/// restarted from the state after its last answer, at most `max_restarts`
+/// times per agent (a fault beyond that ends the game with an error),
+/// after `backoff` doubled per earlier fault of that agent (capped at 5 s).
+/// An agent that missed `max_missed` deadlines in a row is taken for hung:
+/// killed and restarted the same way (0: never).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RestartPolicy {
+    pub max_restarts: u32,
+    pub backoff: Duration,
+    pub max_missed: u32,
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        RestartPolicy {
+            max_restarts: 3,
+            backoff: Duration::ZERO,
+            max_missed: 3,
+        }
+    }
+}
+
+/// Requests remembered per agent, to apply late answers' state deltas:
+/// enough for an agent stopped (SIGSTOP, `--max-missed 0`) for a thousand
+/// of its turns to come back with a state copy that is still right.
+const SENT_KEPT: usize = 1024;
+
+/// How often a wait for answers looks at the agents' processes: a death
+/// is noticed within this: a few milliseconds (docs/processes.md, "Restarts").
+pub const DEATH_POLL: Duration = Duration::from_millis(2);
+
+/// One process of the game, as `peg ctl status` shows it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ProcessInfo {
+    pub role: String,
+    pub pid: u32,
+    pub state: String,
+}
+
+/// What `peg ctl status` answers.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Status {
+    pub game: String,
+    pub tick: u32,
+    pub processes: Vec<ProcessInfo>,
+}
+
+/// An agent's seat: its services and its numbers.
+struct Seat {
+    role: AgentRole,
+    obs: Publisher<ipc::Service, ObsMsg, ()>,
+    obs_ready: Notifier<ipc::Service>,
+    moves: Subscriber<ipc::Service, MoveMsg, ()>,
+    /// Index of its process in `procs`.
+    proc: usize,
+    timing: Timing,
+    answer: Option<MoveMsg>,
+    /// Learning modes: the value services and the values both ways.
+    learn: Option<LearnSeat>,
+    /// Its command line (program and own options), for restarts.
+    argv: Vec<String>,
+    /// The agent's state after its last answer (`AgentState::apply` of
+    /// each answer's delta): what a restarted process continues from.
+    state: AgentState,
+    /// The newest observations sent, `(seq, tick, cell)`, to apply late
+    /// answers' deltas.
+    sent: std::collections::VecDeque<(u64, u32, Cell)>,
+    /// This tick's answer was refused unread (a hostile or broken agent).
+    refused: Option<Rejection>,
+    /// Ticks whose late answers came since [`Host::take_late_answers`].
+    late: Vec<u32>,
+    /// Deadlines missed in a row (a hang, at `RestartPolicy::max_missed`).
+    missed_in_row: u32,
+    /// Restarts so far (crashes, hangs, `peg ctl restart` and `replace`),
+    /// and faults (crashes and hangs) alone.
+    restarts: u32,
+    crashes: u32,
+    /// The publisher of the last state handed to a restarted process.
+    restore: Option<Publisher<ipc::Service, [u8], ()>>,
+}
+
+impl Seat {
+    /// Takes every message waiting on `move/<role>`: each good MOVE's delta
+    /// goes into the state copy, and the answer to `seq` is kept. Anything
+    /// else an agent sends refuses this tick's answer (rejected and
+    /// counted, never fatal): another kind of message, an answer to no
+    /// request, an answer to `seq` for another tick or that cannot be read.
+    fn drain(&mut self, seq: u64) {
+        while let Ok(Some(m)) = self.moves.receive() {
+            let role = self.role.name();
+            if m.kind != move_kind::MOVE {
+                tracing::warn!(role, kind = m.kind, "not a move: refused");
+                self.refuse(Rejection::Malformed);
+                continue;
+            }
+            // Newest first: the answer to this tick is normally the last sent.
+            let Some(&(_, tick, at)) = self.sent.iter().rev().find(|(q, _, _)| *q == m.seq) else {
+                if m.seq < seq && m.seq > 0 {
+                    // Asked so long ago that it is no longer kept: too late
+                    // to matter, and no fault of this tick's answer.
+                    tracing::warn!(
+                        role,
+                        seq = m.seq,
+                        "answer older than the kept requests: ignored"
+                    );
+                } else {
+                    tracing::warn!(role, seq = m.seq, "answer to no request: refused");
+                    self.refuse(Rejection::WrongTick);
+                }
+                continue;
+            };
+            if m.tick != tick {
+                tracing::warn!(
+                    role,
+                    seq = m.seq,
+                    tick = m.tick,
+                    asked = tick,
+                    "wrong tick: refused"
+                );
+                if m.seq == seq {
+                    self.refuse(Rejection::WrongTick);
+                }
+                continue;
+            }
+            if let Err(e) = wire::answer(&m) {
+                tracing::warn!(role, error = %e, "unreadable answer: refused");
+                if m.seq == seq {
+                    self.refuse(Rejection::Malformed);
+                }
+                continue;
+            }
+            match wire::delta(&m, at) {
+                Ok(d) => self.state.apply(&d),
+                Err(e) => tracing::warn!(role, error = %e, "bad state delta"),
+            }
+            if m.seq != seq {
+                // The agent decided on that tick's observation after all.
+                self.late.push(tick + 1);
+            }
+            if m.seq == seq && self.refused.is_none() {
+                self.answer = Some(*m);
+            }
+        }
+    }
+
+    fn refuse(&mut self, why: Rejection) {
+        if self.answer.is_none() {
+            self.refused.get_or_insert(why);
+        }
+    }
+
+    /// This tick is answered, one way or the other.
+    fn answered(&self) -> bool {
+        self.answer.is_some() || self.refused.is_some()
+    }
+}
+
+/// A learning agent's values: sent at the start, received at the end.
+struct LearnSeat {
+    values: Publisher<ipc::Service, [u8], ()>,
+    learned: Subscriber<ipc::Service, [u8], ()>,
+    rates: Rates,
+    /// The value file bytes of its start values.
+    start: Vec<u8>,
+    /// The bytes it sent back, then its checked learner.
+    received: Option<Vec<u8>>,
+    done: Option<Learner>,
+}
+
+/// Turn times of a multi-process game (for the benchmark).
+#[derive(Debug, Clone, Default)]
+pub struct TurnStats {
+    /// From the first observation sent to the last answer in.
+    pub turn: Timing,
+    /// From an agent's death noticed (within [`DEATH_POLL`]) to its
+    /// restarted process's answer in (the recovery benchmark, docs/performance.md).
+    pub recovery: Timing,
+    /// Turn time minus the slower agent's own decision time.
+    pub overhead: Timing,
+    /// Each agent's own attach work, as it reports in its hello: node and
+    /// ports, plus from the terrain sample found to the view ready (not the
+    /// wait for the world to build the terrain; `docs/processes.md`).
+    pub attach: Vec<(AgentRole, Duration)>,
+    /// Start-up, from [`MultiProcess::start`]: until the world's terrain
+    /// was checked, and until every agent's hello.
+    pub world_ready: Duration,
+    pub started: Duration,
+    /// [`crate::transport::play_with`]: the game loop (learned values included), and the
+    /// stop (stop messages, reaping, removing the domain).
+    pub played: Duration,
+    pub stopped: Duration,
+}
+
+impl TurnStats {
+    /// A turn all of whose answers came in time: its time, and its
+    /// overhead over `slowest_ns`, the slowest agent's own decision time.
+    pub(crate) fn record_turn(&mut self, turn: Duration, slowest_ns: u64) {
+        self.turn.record(turn);
+        self.overhead
+            .record(turn.saturating_sub(Duration::from_nanos(slowest_ns)));
+    }
+}
+
+/// The multi-process host. Field order is drop order: ports, then the
+/// node, then the domain lock (whose drop removes the domain's files).
+pub struct MultiProcess {
+    seats: Vec<Seat>,
+    wake: Listener<ipc::Service>,
+    world: Notifier<ipc::Service>,
+    commit: Publisher<ipc::Service, GameState, ()>,
+    procs: Vec<Proc>,
+    status: Arc<Mutex<Status>>,
+    ctl: Option<CtlServer>,
+    seq: u64,
+    deadline: Duration,
+    spin: Duration,
+    stats: TurnStats,
+    /// Learning modes: the scenario identity of the value files, and how
+    /// long to wait for the agents' learned values.
+    identity: String,
+    finish_timeout: Duration,
+    restart: RestartPolicy,
+    /// `peg ctl restart ROLE` and `replace ROLE CMD` requests, done at the
+    /// next tick boundary.
+    requests: Arc<Mutex<Vec<String>>>,
+    /// What was done to processes since the last [`Host::take_events`].
+    events: Vec<EventRecord>,
+    /// The world's command line and arguments, its terrain's digest and
+    /// the last committed state: what a restarted world needs.
+    world_argv: Vec<String>,
+    world_args: Vec<String>,
+    digest: String,
+    last_commit: Option<GameState>,
+    world_restarts: u32,
+    node: Option<Node<ipc::Service>>,
+    domain: Domain,
+    _lock: OwnerLock,
+}
+
+impl std::fmt::Debug for MultiProcess {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MultiProcess")
+            .field("game", &self.domain.game())
+            .field("procs", &self.procs)
+            .finish_non_exhaustive()
+    }
+}
+
+fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
+    move |e| IpcError::iox(what, e)
+}
+
+/// The scenario as the other processes get it: file paths absolute, so
+/// that it means the same whatever their working folder.
+pub fn portable(s: &Scenario) -> Scenario {
+    let mut s = s.clone();
+    let cwd = std::env::current_dir().unwrap_or_default();
+    for p in [
+        &mut s.terrain.dem,
+        &mut s.terrain.regions,
+        &mut s.terrain.obstacles,
+        &mut s.fis.dir,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        *p = std::fs::canonicalize(&*p).unwrap_or_else(|_| cwd.join(&*p));
+    }
+    s
+}
+
+impl Drop for MultiProcess {
+    fn drop(&mut self) {
+        self.shutdown(Duration::from_secs(2));
+        // Ports, then the node, go before the domain lock removes the files.
+        self.seats.clear();
+        self.node = None;
+    }
+}
+
+/// The final cells by role, for tests of the state service.
+pub fn cell_of(st: &GameState, role: AgentRole) -> Option<Cell> {
+    let r = match role {
+        AgentRole::Rover => 0,
+        AgentRole::Evader => 1,
+        AgentRole::Pursuer => 2,
+    };
+    (st.present & (1 << r) != 0).then(|| Cell::new(st.cells[r][0], st.cells[r][1]))
+}
