@@ -2,8 +2,14 @@
 //! `[[list]]`): scenario keys set to values, each with its line, and how
 //! one is laid into a scenario table.
 
-use std::collections::BTreeMap;
+use super::{SweepError, invalid};
+use std::collections::{BTreeMap, HashSet};
 use toml::Spanned;
+
+/// A table of dotted scenario keys as the sweep file writes it (`[set]`,
+/// `[grid]`, a `[[list]]` entry).
+pub(super) type KeyTable = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
+
 /// One scenario key set to one value, and where the sweep file says so.
 #[derive(Debug, Clone)]
 pub(super) struct Assignment {
@@ -12,6 +18,187 @@ pub(super) struct Assignment {
     pub(super) line: usize,
     /// For messages: `grid key `k`, value 2` or `list entry 3, key `k``.
     pub(super) place: String,
+}
+
+impl Assignment {
+    /// The error of this value refused (on its own) with `message`.
+    pub(super) fn refused(&self, file: &str, message: String) -> SweepError {
+        SweepError::Value {
+            file: file.to_string(),
+            line: self.line,
+            place: self.place.clone(),
+            message,
+        }
+    }
+}
+
+/// What a sweep file sets, before expansion into points.
+pub(super) struct Assignments {
+    /// Fixed settings: `mode` and `[set]`, applied to every game.
+    pub(super) fixed: Vec<Assignment>,
+    /// The `[grid]` keys in file order, each with its values.
+    pub(super) grid: Vec<(String, Vec<Assignment>)>,
+    /// The `[[list]]` entries, each with its settings.
+    pub(super) list: Vec<Vec<Assignment>>,
+}
+
+impl Assignments {
+    /// Reads `mode`, `[set]`, `[grid]` and `[[list]]` of the sweep `text`.
+    pub(super) fn read(
+        text: &str,
+        file: &str,
+        mode: Option<&Spanned<toml::Value>>,
+        set: KeyTable,
+        grid: KeyTable,
+        list: Vec<KeyTable>,
+    ) -> Result<Assignments, SweepError> {
+        let mut fixed: Vec<Assignment> = Vec::new();
+        if let Some(m) = mode {
+            fixed.push(Assignment {
+                key: "mode".into(),
+                value: m.get_ref().clone(),
+                line: line_of(text, m.span().start),
+                place: "`mode`".into(),
+            });
+        }
+        for (key, value, line) in entries(text, set, true) {
+            fixed.push(Assignment {
+                place: format!("[set] key `{key}`"),
+                key,
+                value,
+                line,
+            });
+        }
+        let mut columns: Vec<(String, Vec<Assignment>)> = Vec::new();
+        for (key, value, line) in entries(text, grid, true) {
+            columns.push(grid_column(file, key, value, line)?);
+        }
+        let list = list
+            .into_iter()
+            .enumerate()
+            .map(|(n, entry)| list_entry(text, n, entry))
+            .collect();
+        Ok(Assignments {
+            fixed,
+            grid: columns,
+            list,
+        })
+    }
+
+    /// The parameter columns: grid keys first (file order), then keys only
+    /// list entries set.
+    pub(super) fn params(&self) -> Vec<String> {
+        let mut params: Vec<String> = self.grid.iter().map(|(k, _)| k.clone()).collect();
+        for e in &self.list {
+            for a in e {
+                if !params.contains(&a.key) {
+                    params.push(a.key.clone());
+                }
+            }
+        }
+        params
+    }
+
+    /// Refuses a key that sets the seed, a key set more than once (fixed
+    /// and swept, twice fixed, twice in one list entry) and a key both in
+    /// the grid and in a list entry.
+    pub(super) fn check(&self, file: &str, params: &[String]) -> Result<(), SweepError> {
+        for a in self
+            .fixed
+            .iter()
+            .chain(self.grid.iter().flat_map(|(_, c)| c.iter()))
+            .chain(self.list.iter().flatten())
+        {
+            if a.key == "seed" || a.key == "seeds" {
+                return Err(invalid(
+                    file,
+                    a.line,
+                    &a.key,
+                    "seeds are swept with the top-level `seeds`",
+                ));
+            }
+        }
+        let mut fixed_keys = HashSet::new();
+        for a in &self.fixed {
+            if !fixed_keys.insert(a.key.clone()) || params.contains(&a.key) {
+                return Err(invalid(
+                    file,
+                    a.line,
+                    &a.key,
+                    "set more than once (fixed and swept, or twice)",
+                ));
+            }
+        }
+        for (n, e) in self.list.iter().enumerate() {
+            let mut keys = HashSet::new();
+            for a in e {
+                if self.grid.iter().any(|(k, _)| *k == a.key) {
+                    return Err(invalid(
+                        file,
+                        a.line,
+                        &a.key,
+                        format!("in both [grid] and list entry {}", n + 1),
+                    ));
+                }
+                if !keys.insert(a.key.clone()) {
+                    return Err(invalid(file, a.line, &a.key, "set twice in one list entry"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The values of grid key `key` (at `line`): a list, each value once.
+fn grid_column(
+    file: &str,
+    key: String,
+    value: toml::Value,
+    line: usize,
+) -> Result<(String, Vec<Assignment>), SweepError> {
+    let toml::Value::Array(values) = value else {
+        return Err(invalid(
+            file,
+            line,
+            &format!("grid.{key}"),
+            "expected a list of values, e.g. `[\"low\", \"high\"]`",
+        ));
+    };
+    if values.is_empty() {
+        return Err(invalid(file, line, &format!("grid.{key}"), "an empty list"));
+    }
+    let mut seen = HashSet::new();
+    let mut col = Vec::with_capacity(values.len());
+    for (i, v) in values.into_iter().enumerate() {
+        if !seen.insert(v.to_string()) {
+            return Err(invalid(
+                file,
+                line,
+                &format!("grid.{key}"),
+                format!("value `{v}` is listed twice"),
+            ));
+        }
+        col.push(Assignment {
+            key: key.clone(),
+            place: format!("grid key `{key}`, value {} (`{v}`)", i + 1),
+            value: v,
+            line,
+        });
+    }
+    Ok((key, col))
+}
+
+/// The settings of list entry `n` (0-based).
+fn list_entry(text: &str, n: usize, entry: KeyTable) -> Vec<Assignment> {
+    entries(text, entry, true)
+        .into_iter()
+        .map(|(key, value, line)| Assignment {
+            place: format!("list entry {}, key `{key}` (`{value}`)", n + 1),
+            key,
+            value,
+            line,
+        })
+        .collect()
 }
 
 pub(super) fn line_of(text: &str, offset: usize) -> usize {
@@ -42,11 +229,7 @@ fn flatten(prefix: &str, v: toml::Value, out: &mut Vec<(String, toml::Value)>) {
 
 /// The entries of a key table in file order, nested tables flattened, each
 /// with its line.
-pub(super) fn entries(
-    text: &str,
-    map: BTreeMap<Spanned<String>, Spanned<toml::Value>>,
-    flatten_tables: bool,
-) -> Vec<(String, toml::Value, usize)> {
+fn entries(text: &str, map: KeyTable, flatten_tables: bool) -> Vec<(String, toml::Value, usize)> {
     let mut items: Vec<(usize, String, toml::Value)> = map
         .into_iter()
         .map(|(k, v)| {

@@ -2,6 +2,7 @@
 
 use super::{Game, Sweep};
 use crate::result::{AgentResult, GameResult, PlanRecord};
+
 impl Sweep {
     /// The parameter columns of the CSV: every swept key but `mode`, which
     /// has its own column.

@@ -6,6 +6,7 @@ use crate::game::{self, GameOptions};
 use crate::result::GameResult;
 use peg_world::Terrain;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 impl Sweep {
     /// Plays game `g`: one game, or its runs in sequence with the learners
     /// carried in memory (as `peg learn`). Every run's result, in order.

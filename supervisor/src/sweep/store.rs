@@ -6,6 +6,7 @@ use std::collections::HashSet;
 use std::io::Write as _;
 use std::os::fd::AsRawFd as _;
 use std::path::Path;
+
 /// The rows already in a results file.
 #[derive(Debug, Default)]
 pub struct Existing {

@@ -6,6 +6,7 @@ use crate::result::{PlanRecord, Roles};
 use peg_world::{Scenario, ScenarioError, Terrain};
 use std::collections::HashMap;
 use std::sync::Arc;
+
 impl Sweep {
     /// What the terrain of `s` depends on: two scenarios with equal keys
     /// build equal terrains (the generator's inputs and the cleared patches
