@@ -5,6 +5,7 @@ use super::SweepError;
 use crate::stats::{Rate, Stat, rate, stat};
 use serde::Serialize;
 use std::collections::HashMap;
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct GroupSummary {
     /// The group's value of each `by` column.
@@ -49,10 +50,28 @@ pub fn summarise(
     rows: &[csv::StringRecord],
     by: &[String],
 ) -> Result<Summary, SweepError> {
-    let col = |name: &str| header.iter().position(|h| h == name);
+    let by_idx = by_columns(header, by)?;
+    let kinds = column_kinds(header, rows);
+    let outcomes = outcome_names(header, rows);
+    let groups = groups(rows, &by_idx)
+        .into_iter()
+        .map(|(values, rs)| group_summary(header, &kinds, &outcomes, values, &rs))
+        .collect();
+    Ok(Summary {
+        by: by.to_vec(),
+        groups,
+    })
+}
+
+fn column(header: &[String], name: &str) -> Option<usize> {
+    header.iter().position(|h| h == name)
+}
+
+/// The index of each `by` column.
+fn by_columns(header: &[String], by: &[String]) -> Result<Vec<usize>, SweepError> {
     let mut by_idx = Vec::new();
     for b in by {
-        match col(b) {
+        match column(header, b) {
             Some(i) => by_idx.push(i),
             None => {
                 return Err(SweepError::By(format!(
@@ -62,8 +81,14 @@ pub fn summarise(
             }
         }
     }
-    let first_result = col("mode").map_or(header.len(), |m| m + 1);
-    let kinds: Vec<(usize, Kind)> = (first_result..header.len())
+    Ok(by_idx)
+}
+
+/// How each result column (those after `mode`) is summarised, read from
+/// its cells.
+fn column_kinds(header: &[String], rows: &[csv::StringRecord]) -> Vec<(usize, Kind)> {
+    let first_result = column(header, "mode").map_or(header.len(), |m| m + 1);
+    (first_result..header.len())
         .map(|i| {
             let name = header[i].as_str();
             let cells = || {
@@ -84,9 +109,14 @@ pub fn summarise(
             };
             (i, kind)
         })
-        .collect();
+        .collect()
+}
+
+/// The outcomes that get a rate: [`OUTCOMES`], then any other the rows
+/// have, sorted.
+fn outcome_names(header: &[String], rows: &[csv::StringRecord]) -> Vec<String> {
     let mut outcomes: Vec<String> = OUTCOMES.iter().map(|s| s.to_string()).collect();
-    if let Some(o) = col("outcome") {
+    if let Some(o) = column(header, "outcome") {
         let mut extra: Vec<String> = rows
             .iter()
             .filter_map(|r| r.get(o))
@@ -97,7 +127,15 @@ pub fn summarise(
         extra.dedup();
         outcomes.extend(extra);
     }
+    outcomes
+}
 
+/// The rows per group: the values of the `by_idx` columns, and the rows
+/// that have them, groups in the order they first appear.
+fn groups<'a>(
+    rows: &'a [csv::StringRecord],
+    by_idx: &[usize],
+) -> Vec<(Vec<String>, Vec<&'a csv::StringRecord>)> {
     let mut order: Vec<Vec<String>> = Vec::new();
     let mut members: HashMap<Vec<String>, Vec<&csv::StringRecord>> = HashMap::new();
     for r in rows {
@@ -113,46 +151,53 @@ pub fn summarise(
             })
             .push(r);
     }
-    let groups = order
+    order
         .into_iter()
         .map(|values| {
-            let rs = &members[&values];
-            let mut stats = Vec::new();
-            let mut rates = Vec::new();
-            for &(i, kind) in &kinds {
-                let cells: Vec<&str> = rs
-                    .iter()
-                    .filter_map(|r| r.get(i))
-                    .filter(|c| !c.is_empty())
-                    .collect();
-                match kind {
-                    Kind::Numeric => {
-                        let xs: Vec<f64> = cells.iter().filter_map(|c| c.parse().ok()).collect();
-                        stats.push(stat(&header[i], &xs));
-                    }
-                    Kind::Boolean => {
-                        let k = cells.iter().filter(|c| **c == "true").count();
-                        rates.push(rate(&header[i], k, cells.len()));
-                    }
-                    Kind::Outcome => {
-                        for o in &outcomes {
-                            let k = cells.iter().filter(|c| **c == o).count();
-                            rates.push(rate(&format!("outcome={o}"), k, cells.len()));
-                        }
-                    }
-                    Kind::Skip => {}
+            let rs = members.remove(&values).unwrap_or_default();
+            (values, rs)
+        })
+        .collect()
+}
+
+/// The statistics and rates of one group's rows `rs`.
+fn group_summary(
+    header: &[String],
+    kinds: &[(usize, Kind)],
+    outcomes: &[String],
+    values: Vec<String>,
+    rs: &[&csv::StringRecord],
+) -> GroupSummary {
+    let mut stats = Vec::new();
+    let mut rates = Vec::new();
+    for &(i, kind) in kinds {
+        let cells: Vec<&str> = rs
+            .iter()
+            .filter_map(|r| r.get(i))
+            .filter(|c| !c.is_empty())
+            .collect();
+        match kind {
+            Kind::Numeric => {
+                let xs: Vec<f64> = cells.iter().filter_map(|c| c.parse().ok()).collect();
+                stats.push(stat(&header[i], &xs));
+            }
+            Kind::Boolean => {
+                let k = cells.iter().filter(|c| **c == "true").count();
+                rates.push(rate(&header[i], k, cells.len()));
+            }
+            Kind::Outcome => {
+                for o in outcomes {
+                    let k = cells.iter().filter(|c| **c == o).count();
+                    rates.push(rate(&format!("outcome={o}"), k, cells.len()));
                 }
             }
-            GroupSummary {
-                values,
-                n: rs.len(),
-                stats,
-                rates,
-            }
-        })
-        .collect();
-    Ok(Summary {
-        by: by.to_vec(),
-        groups,
-    })
+            Kind::Skip => {}
+        }
+    }
+    GroupSummary {
+        values,
+        n: rs.len(),
+        stats,
+        rates,
+    }
 }
