@@ -29,25 +29,15 @@ struct RawSweep {
     list: Vec<KeyTable>,
 }
 
+/// `seeds` at `line`: a seed, a list of seeds or `{ from = A, to = B }`.
 fn seeds_of(file: &str, line: usize, v: &toml::Value) -> Result<Vec<u64>, SweepError> {
-    let one = |v: &toml::Value| -> Result<u64, SweepError> {
-        match v {
-            toml::Value::Integer(i) if *i >= 0 => Ok(*i as u64),
-            _ => Err(invalid(
-                file,
-                line,
-                "seeds",
-                format!("`{v}` is not a seed (a whole number, 0 or more)"),
-            )),
-        }
-    };
     let seeds = match v {
-        toml::Value::Integer(_) => vec![one(v)?],
+        toml::Value::Integer(_) => vec![one_seed(file, line, v)?],
         toml::Value::Array(a) => {
             let mut seen = HashSet::new();
             let mut out = Vec::with_capacity(a.len());
             for x in a {
-                let s = one(x)?;
+                let s = one_seed(file, line, x)?;
                 if !seen.insert(s) {
                     return Err(invalid(
                         file,
@@ -60,39 +50,7 @@ fn seeds_of(file: &str, line: usize, v: &toml::Value) -> Result<Vec<u64>, SweepE
             }
             out
         }
-        toml::Value::Table(t) => {
-            if let Some(k) = t.keys().find(|k| *k != "from" && *k != "to") {
-                return Err(invalid(
-                    file,
-                    line,
-                    "seeds",
-                    format!("unknown key `{k}`, expected `from` and `to`"),
-                ));
-            }
-            let get = |k: &str| -> Result<u64, SweepError> {
-                t.get(k)
-                    .ok_or_else(|| invalid(file, line, "seeds", format!("`{k}` is missing")))
-                    .and_then(one)
-            };
-            let (from, to) = (get("from")?, get("to")?);
-            if from > to {
-                return Err(invalid(
-                    file,
-                    line,
-                    "seeds",
-                    format!("`from = {from}` is above `to = {to}`"),
-                ));
-            }
-            if to - from >= MAX_GAMES as u64 {
-                return Err(invalid(
-                    file,
-                    line,
-                    "seeds",
-                    format!("more than {MAX_GAMES} seeds"),
-                ));
-            }
-            (from..=to).collect()
-        }
+        toml::Value::Table(t) => seed_range(file, line, t)?,
         _ => {
             return Err(invalid(
                 file,
@@ -106,6 +64,54 @@ fn seeds_of(file: &str, line: usize, v: &toml::Value) -> Result<Vec<u64>, SweepE
         return Err(invalid(file, line, "seeds", "no seeds"));
     }
     Ok(seeds)
+}
+
+/// One seed of `seeds`: a whole number, 0 or more.
+fn one_seed(file: &str, line: usize, v: &toml::Value) -> Result<u64, SweepError> {
+    match v {
+        toml::Value::Integer(i) if *i >= 0 => Ok(*i as u64),
+        _ => Err(invalid(
+            file,
+            line,
+            "seeds",
+            format!("`{v}` is not a seed (a whole number, 0 or more)"),
+        )),
+    }
+}
+
+/// `seeds = { from = A, to = B }`: the seeds A to B.
+fn seed_range(file: &str, line: usize, t: &toml::Table) -> Result<Vec<u64>, SweepError> {
+    if let Some(k) = t.keys().find(|k| *k != "from" && *k != "to") {
+        return Err(invalid(
+            file,
+            line,
+            "seeds",
+            format!("unknown key `{k}`, expected `from` and `to`"),
+        ));
+    }
+    let get = |k: &str| -> Result<u64, SweepError> {
+        t.get(k)
+            .ok_or_else(|| invalid(file, line, "seeds", format!("`{k}` is missing")))
+            .and_then(|v| one_seed(file, line, v))
+    };
+    let (from, to) = (get("from")?, get("to")?);
+    if from > to {
+        return Err(invalid(
+            file,
+            line,
+            "seeds",
+            format!("`from = {from}` is above `to = {to}`"),
+        ));
+    }
+    if to - from >= MAX_GAMES as u64 {
+        return Err(invalid(
+            file,
+            line,
+            "seeds",
+            format!("more than {MAX_GAMES} seeds"),
+        ));
+    }
+    Ok((from..=to).collect())
 }
 
 impl Sweep {
