@@ -1,7 +1,13 @@
-//! The repository stands alone: no tracked file (docs, comments, tests,
-//! scripts) points at files outside it, and every `SPEC §N` or
-//! `SPEC §N.M` that a file cites is a section of `docs/model.md`, the
-//! model of record whose numbering the code's references follow.
+//! Invariants of the code base, checked on the tracked files (ARCHITECTURE.md,
+//! "Invariants", names the test that holds each):
+//! - the repository stands alone: no tracked file (docs, comments, tests,
+//!   scripts) points at files outside it;
+//! - every `SPEC §N` or `SPEC §N.M` that a file cites is a section of
+//!   `docs/model.md`, the model of record whose numbering the code's
+//!   references follow;
+//! - no source file outside the tests passes [`MAX_LINES`] lines;
+//! - the agent's decision code sees the terrain only through its window
+//!   (`agent/src/window.rs`), never the whole terrain.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -173,8 +179,120 @@ fn every_cited_spec_section_is_in_the_model() {
     );
 }
 
+/// The most lines a source file outside the tests may have: past it a
+/// file holds more than one concern and is split along its phases.
+const MAX_LINES: usize = 800;
+
+/// Whether `f` is test code: an integration test, a test helper crate, or
+/// a unit-test module file (`tests.rs`).
+fn is_test_code(f: &Path) -> bool {
+    f.starts_with("tests")
+        || f.components().any(|c| c.as_os_str() == "tests")
+        || f.file_name().is_some_and(|n| n == "tests.rs")
+}
+
+/// The lines of `text` before its unit-test module (`#[cfg(test)]`
+/// followed by `mod`), with their numbers.
+fn non_test_lines(text: &str) -> Vec<(usize, &str)> {
+    let lines: Vec<&str> = text.lines().collect();
+    let end = lines
+        .windows(2)
+        .position(|w| w[0].trim() == "#[cfg(test)]" && w[1].trim_start().starts_with("mod "))
+        .unwrap_or(lines.len());
+    lines[..end]
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (i + 1, *l))
+        .collect()
+}
+
+/// Whether a line of code (comments aside) names the whole-terrain types.
+fn names_whole_terrain(line: &str) -> bool {
+    let code = line.split("//").next().unwrap_or("");
+    code.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .any(|word| word == "Terrain" || word == "TerrainView")
+}
+
+#[test]
+fn no_source_file_passes_the_line_limit() {
+    let root = repo_root();
+    let mut long = Vec::new();
+    let mut seen = 0;
+    for f in tracked_files(&root) {
+        if f.extension().is_none_or(|e| e != "rs") || is_test_code(&f) {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(root.join(&f)) else {
+            continue;
+        };
+        seen += 1;
+        let n = text.lines().count();
+        if n > MAX_LINES {
+            long.push(format!("{}: {n} lines", f.display()));
+        }
+    }
+    assert!(
+        seen > 50,
+        "only {seen} source files found: is the scan broken?"
+    );
+    assert!(
+        long.is_empty(),
+        "source files over {MAX_LINES} lines (split them along their phases):\n{}",
+        long.join("\n")
+    );
+}
+
+#[test]
+fn decision_code_sees_only_its_window() {
+    let root = repo_root();
+    let mut bad = Vec::new();
+    let mut seen = 0;
+    for f in tracked_files(&root) {
+        // The window is the one door to the terrain; the agent process
+        // (`src/bin`) attaches to it and builds the window.
+        let decision_code = f.starts_with("agent/src")
+            && f.extension().is_some_and(|e| e == "rs")
+            && !f.starts_with("agent/src/bin")
+            && f != Path::new("agent/src/window.rs")
+            && !is_test_code(&f);
+        if !decision_code {
+            continue;
+        }
+        let Ok(text) = std::fs::read_to_string(root.join(&f)) else {
+            continue;
+        };
+        seen += 1;
+        for (n, line) in non_test_lines(&text) {
+            if names_whole_terrain(line) {
+                bad.push(format!("{}:{n}: {}", f.display(), line.trim()));
+            }
+        }
+    }
+    assert!(
+        seen > 20,
+        "only {seen} decision files found: is the scan broken?"
+    );
+    assert!(
+        bad.is_empty(),
+        "decision code names the whole terrain (take a `Window`, docs/model.md §3):\n{}",
+        bad.join("\n")
+    );
+}
+
 #[test]
 fn the_scanners_find_what_they_look_for() {
+    assert!(names_whole_terrain("fn f(t: &Terrain) {"));
+    assert!(names_whole_terrain("use peg_world::{Cell, TerrainView};"));
+    assert!(!names_whole_terrain("// a Terrain in a comment"));
+    assert!(!names_whole_terrain(
+        "let terrain_digest = TerrainHeader::new();"
+    ));
+    let text = "fn a() {}\n#[cfg(test)]\nmod tests {\n    use peg_world::Terrain;\n}\n";
+    assert_eq!(non_test_lines(text), [(1, "fn a() {}")]);
+    assert!(is_test_code(Path::new("agent/src/policy/tests.rs")));
+    assert!(is_test_code(Path::new("world/tests/dem_real.rs")));
+    assert!(!is_test_code(Path::new("agent/src/route.rs")));
+
     let spellings = outside_paths();
     let text = format!("fine\nsee `../{}/{}.md`\n", "shared", "SPEC");
     let hits = outside_mentions(&text, &spellings);
