@@ -24,7 +24,6 @@ pub mod reference;
 pub mod route;
 pub mod state;
 pub mod window;
-pub mod wire;
 
 pub use agent::{Agent, AgentConfig, Memory, Snapshot};
 pub use network::{Network, NetworkError};

@@ -8,7 +8,7 @@
 //! plumbing (socket folder, framed stream) is [`uds`].
 //!
 //! What is exchanged (payload types, service names, protocol version) is
-//! the world's shared-memory schema (`peg_world::shm`); this crate knows
+//! the world's shared-memory schema (`peg_protocol::shm`); this crate knows
 //! nothing of peg's types, so the world binary can use it too.
 
 pub mod orphan;

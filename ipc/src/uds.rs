@@ -2,7 +2,7 @@
 //! a per-game socket folder removed on drop, and a framed stream — each
 //! frame a little-endian `u32` length and that many bytes, bounded — with
 //! the same spin-then-block, deadline-bounded waits as [`crate::wait_for`].
-//! It knows nothing of peg's types: the messages are `peg_world::uds`.
+//! It knows nothing of peg's types: the messages are `peg_protocol::uds`.
 //!
 //! Sockets stay non-blocking; a wait spins for up to `spin` (yielding the
 //! core between tries), then blocks in `poll(2)` in slices of at most

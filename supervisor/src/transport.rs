@@ -11,10 +11,11 @@ use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, ref
 use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats};
 use crate::referee::Proposal;
 use crate::uds::UdsHost;
-use peg_agent::{AgentConfig, wire};
+use peg_agent::AgentConfig;
 use peg_learner::{Learner, Rates, values};
+use peg_protocol::shm::{self, MoveMsg, SchemaError};
+use peg_protocol::wire;
 use peg_world::scenario::{AgentRole, GameAgent};
-use peg_world::shm::{self, MoveMsg, SchemaError};
 use peg_world::{Scenario, Terrain};
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -1,7 +1,7 @@
 //! The Unix-socket host (`peg run --transport uds`; `docs/processes.md`,
 //! "UDS transport"): the same turns as [`crate::processes::MultiProcess`],
 //! over one Unix stream socket per agent, with serde messages encoded by
-//! bincode (`peg_world::uds`) in length-prefixed frames (`peg_ipc::uds`).
+//! bincode (`peg_protocol::uds`) in length-prefixed frames (`peg_ipc::uds`).
 //!
 //! There is no world process: the supervisor builds the terrain anyway,
 //! and sends each agent its bytes (the shared-memory layout) after the
@@ -24,12 +24,13 @@ use crate::processes::{Launch, Proc, ProcessError, TurnStats, portable, reap_wit
 use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
 use crate::transport::{self, ProcessHost, agent_err, scenario_err};
-use peg_agent::{Observation, wire};
+use peg_agent::Observation;
 use peg_ipc::uds::{self as ipc_uds, FrameError, Framed, SocketDir};
 use peg_learner::{Learner, Rates};
+use peg_protocol::shm::{self, MoveMsg, TerrainHeader, move_kind};
+use peg_protocol::uds::{self, TerrainHello, ToAgent, ToSupervisor};
+use peg_protocol::wire;
 use peg_world::scenario::AgentRole;
-use peg_world::shm::{self, MoveMsg, TerrainHeader, move_kind};
-use peg_world::uds::{self, TerrainHello, ToAgent, ToSupervisor};
 use peg_world::{Cell, Scenario, Terrain};
 use std::os::unix::net::UnixListener;
 use std::path::{Path, PathBuf};

@@ -7,7 +7,9 @@
 //!   references follow;
 //! - no source file outside the tests passes [`MAX_LINES`] lines;
 //! - the agent's decision code sees the terrain only through its window
-//!   (`agent/src/window.rs`), never the whole terrain.
+//!   (`agent/src/window.rs`), never the whole terrain;
+//! - the model crates depend on no transport, directly or through another
+//!   peg crate.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -248,11 +250,10 @@ fn decision_code_sees_only_its_window() {
     let mut bad = Vec::new();
     let mut seen = 0;
     for f in tracked_files(&root) {
-        // The window is the one door to the terrain; the agent process
-        // (`src/bin`) attaches to it and builds the window.
+        // The window is the one door to the terrain (the agent process,
+        // `agent/process`, attaches to the terrain and builds the window).
         let decision_code = f.starts_with("agent/src")
             && f.extension().is_some_and(|e| e == "rs")
-            && !f.starts_with("agent/src/bin")
             && f != Path::new("agent/src/window.rs")
             && !is_test_code(&f);
         if !decision_code {
@@ -279,8 +280,96 @@ fn decision_code_sees_only_its_window() {
     );
 }
 
+/// The crates that hold the model: they must build without any transport.
+const MODEL_CRATES: [&str; 4] = ["world", "agent", "learner", "viz"];
+
+/// Dependencies that carry a transport, a process or a command line.
+const TRANSPORT_DEPS: [&str; 6] = [
+    "iceoryx2",
+    "iceoryx2-log",
+    "bincode",
+    "clap",
+    "peg-ipc",
+    "peg-protocol",
+];
+
+/// The names in a manifest's `[dependencies]` table (not dev or build
+/// dependencies: those do not ship with the library).
+fn dependencies(manifest: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut in_deps = false;
+    for line in manifest.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_deps = line == "[dependencies]";
+            continue;
+        }
+        if in_deps && !line.is_empty() && !line.starts_with('#') {
+            let name = line.split(['=', '.', ' ']).next().unwrap_or("");
+            out.push(name.trim().to_string());
+        }
+    }
+    out
+}
+
+/// The folder of a workspace crate from its package name (`peg-world` is
+/// `world/`), if it is one of the model crates.
+fn model_folder(package: &str) -> Option<&'static str> {
+    let name = package.strip_prefix("peg-")?;
+    MODEL_CRATES.into_iter().find(|c| *c == name)
+}
+
+#[test]
+fn model_crates_depend_on_no_transport() {
+    let root = repo_root();
+    let mut bad = Vec::new();
+    for krate in MODEL_CRATES {
+        // Follow the model crates' dependencies on each other, so a
+        // transport cannot come in through another peg crate either.
+        let mut todo = vec![krate];
+        let mut seen = BTreeSet::new();
+        while let Some(c) = todo.pop() {
+            if !seen.insert(c) {
+                continue;
+            }
+            let path = root.join(c).join("Cargo.toml");
+            let manifest = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let deps = dependencies(&manifest);
+            assert!(
+                !deps.is_empty(),
+                "{}: no [dependencies] read",
+                path.display()
+            );
+            for d in deps {
+                if TRANSPORT_DEPS.contains(&d.as_str()) {
+                    bad.push(format!("peg-{krate} needs {d} (through {c}/Cargo.toml)"));
+                }
+                if let Some(next) = model_folder(&d) {
+                    todo.push(next);
+                } else if d.starts_with("peg-") {
+                    bad.push(format!(
+                        "peg-{krate} depends on {d}, which is not a model crate"
+                    ));
+                }
+            }
+        }
+    }
+    assert!(
+        bad.is_empty(),
+        "model crates with a transport (move it to ipc/protocol or a process crate):\n{}",
+        bad.join("\n")
+    );
+}
+
 #[test]
 fn the_scanners_find_what_they_look_for() {
+    let manifest = "[package]\nname = \"x\"\n[dependencies]\nserde.workspace = true\n\
+                    png = \"0.18\"\n# iceoryx2 once\n[dev-dependencies]\nclap = \"4\"\n";
+    assert_eq!(dependencies(manifest), ["serde", "png"]);
+    assert_eq!(model_folder("peg-agent"), Some("agent"));
+    assert_eq!(model_folder("peg-ipc"), None);
+
     assert!(names_whole_terrain("fn f(t: &Terrain) {"));
     assert!(names_whole_terrain("use peg_world::{Cell, TerrainView};"));
     assert!(!names_whole_terrain("// a Terrain in a comment"));

@@ -5,14 +5,12 @@
 //! scenario files and the built-in presets, the seeded terrain generator,
 //! DEM import, regions derived from a DEM's slope and sea level,
 //! reachability checks and full-knowledge reference paths (`plan`), the
-//! seeded random streams every process derives from the game seed, and the
-//! shared-memory schema
-//! (`shm`: the payloads and service names the processes exchange; `uds`:
-//! the same messages over Unix sockets, with bincode). Its
-//! binary `peg-world` publishes the terrain and the game state.
+//! seeded random streams every process derives from the game seed. The
+//! world process (`peg-world`, the crate in `world/process`) publishes its
+//! terrain; the messages it publishes are `peg-protocol`'s.
 //!
 //! The library must not decide anything an agent or the referee decides,
-//! draw pictures, or itself talk to other processes: it is the data
+//! draw pictures, or know about processes and transports: it is the data
 //! everyone agrees on.
 
 pub mod dem;
@@ -32,5 +30,3 @@ pub mod scenario;
 
 pub use assemble::{build_layers, build_terrain};
 pub use scenario::{Mode, Scenario, ScenarioError};
-pub mod shm;
-pub mod uds;

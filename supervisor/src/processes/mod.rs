@@ -47,14 +47,15 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use peg_agent::{AgentState, Observation, wire};
+use peg_agent::{AgentState, Observation};
 use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
 use peg_learner::{Learner, Rates};
-use peg_world::scenario::AgentRole;
-use peg_world::shm::{
+use peg_protocol::shm::{
     self, GameState, MoveMsg, ObsMsg, SchemaError, TerrainHeader, move_kind, outcome_code,
     services, world_event,
 };
+use peg_protocol::wire;
+use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};

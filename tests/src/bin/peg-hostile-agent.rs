@@ -14,7 +14,7 @@
 use clap::Parser;
 use iceoryx2::prelude::*;
 use peg_ipc::{Domain, Waited, wait_for};
-use peg_world::shm::{self, MoveMsg, move_kind, obs_kind, services, supervisor_event};
+use peg_protocol::shm::{self, MoveMsg, move_kind, obs_kind, services, supervisor_event};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 

@@ -4,9 +4,10 @@
 //! applying it to the supervisor's copy of the agent's state and encoding
 //! that state for a restart either work or return an error.
 
-use peg_agent::{AgentState, wire};
+use peg_agent::AgentState;
+use peg_protocol::shm::{self, MoveMsg};
+use peg_protocol::wire;
 use peg_world::Cell;
-use peg_world::shm::{self, MoveMsg};
 use proptest::prelude::*;
 
 fn msg(bytes: &[u8]) -> MoveMsg {

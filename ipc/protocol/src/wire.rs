@@ -1,13 +1,13 @@
 //! The observation and the decision as plain messages of the world's
-//! shared-memory schema (`peg_world::shm`), for whichever host moves them
+//! shared-memory schema (`peg_protocol::shm`), for whichever host moves them
 //! between processes. Pure conversions: no transport here.
 
-use crate::observation::{Intel, Observation, StepKind};
-use crate::state::Delta;
-use peg_learner::State;
-use peg_world::shm::{
+use crate::shm::{
     self, MoveMsg, ObsMsg, SchemaError, delta_flag, intel_kind, move_kind, obs_kind, step_kind,
 };
+use peg_agent::Delta;
+use peg_agent::{Intel, Observation, StepKind};
+use peg_learner::State;
 use peg_world::{Cell, Move};
 
 /// The message carrying `obs`, request number `seq`.

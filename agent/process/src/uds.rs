@@ -3,14 +3,14 @@
 //! terrain header and its bytes (the shared-memory layout, read into an
 //! aligned buffer and viewed with `shm::terrain_view`), then, in learning
 //! modes, the start values; then observations, each answered with a MOVE.
-//! Messages are `peg_world::uds` frames. Restarts (`--resume`) are not
+//! Messages are `peg_protocol::uds` frames. Restarts (`--resume`) are not
 //! supported over this transport.
 
 use super::{Args, Step, attach_agent, hello, start_values, step};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
-use peg_world::shm;
-use peg_world::uds::{self, TerrainBuf, ToAgent, ToSupervisor};
+use peg_protocol::shm;
+use peg_protocol::uds::{self, TerrainBuf, ToAgent, ToSupervisor};
 use std::time::{Duration, Instant};
 
 pub fn run(args: &Args) -> Result<()> {

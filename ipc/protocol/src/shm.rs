@@ -13,8 +13,8 @@
 //! obstacles, then the resolved scenario as TOML. [`terrain_view`] reads
 //! it in place: the layers an agent's window reads are the world's bytes.
 
-use crate::terrain::TerrainView;
 use iceoryx2::prelude::ZeroCopySend;
+use peg_world::TerrainView;
 
 /// The message protocol version. Bump with any change to a payload or to
 /// the meaning of a field; the type names below carry the payload layout's
@@ -488,7 +488,7 @@ pub fn version_str(v: &[u8; 16]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Terrain;
+    use peg_world::Terrain;
 
     #[test]
     fn terrain_round_trips_through_bytes() {

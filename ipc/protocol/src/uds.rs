@@ -12,8 +12,8 @@
 //! one terrain byte format for both transports.
 
 use crate::shm::{MoveMsg, ObsMsg, SchemaError, TerrainHeader};
-use crate::terrain::MAX_SIDE;
 use bincode::Options;
+use peg_world::terrain::MAX_SIDE;
 use serde::{Deserialize, Serialize};
 
 /// Longest frame of a message (the raw terrain frame excepted): a value
@@ -159,8 +159,8 @@ impl TerrainBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Terrain;
     use crate::shm::{self, PROTOCOL, move_kind, obs_kind};
+    use peg_world::Terrain;
 
     #[test]
     fn messages_round_trip() {

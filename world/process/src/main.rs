@@ -14,7 +14,7 @@ use clap::Parser;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use peg_ipc::Domain;
-use peg_world::shm::{self, TerrainHeader, services, supervisor_event, world_event};
+use peg_protocol::shm::{self, TerrainHeader, services, supervisor_event, world_event};
 use peg_world::{Scenario, build_terrain};
 use std::path::PathBuf;
 use std::process::ExitCode;

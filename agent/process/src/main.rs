@@ -20,20 +20,20 @@
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use iceoryx2::prelude::*;
-use peg_agent::{AgentConfig, Network, Player, Policy, Window, wire};
+use peg_agent::{AgentConfig, Network, Player, Policy, Window};
 use peg_ipc::{Domain, IpcError, Waited, wait_for};
 use peg_learner::{Rates, values};
-use peg_world::scenario::{AgentRole, Origin};
-use peg_world::shm::{
+use peg_protocol::shm::{
     self, MoveMsg, ObsMsg, TerrainHeader, move_kind, obs_kind, services, supervisor_event,
     world_event,
 };
+use peg_protocol::wire;
+use peg_world::scenario::{AgentRole, Origin};
 use peg_world::{Cell, Scenario, TerrainView};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-#[path = "peg-agent/uds.rs"]
 mod uds;
 
 /// `--transport`: how the agent talks to the supervisor.
