@@ -1,27 +1,40 @@
 #!/usr/bin/env python3
 """Does the pursuer close in on the evader and follow its path? (thesis §6.4.2 result 2, sim10)
 
-Plays `peg run --preset PRESET --mode pe --seed S --in-process --out DIR` for seeds 1..N
-into a temporary folder (replays are not kept) and reads each replay.jsonl:
+Plays `peg run --preset PRESET --mode pe --seed S --in-process --out DIR` for seeds
+FROM..FROM+N-1 (FROM: 1 unless given) into a temporary folder (replays are not kept)
+and reads each replay.jsonl:
 Chebyshev distance pursuer-evader at tick 0, its minimum, at the end; whether the
 pursuer ever had the evader in its 15 x 15 metazone (distance <= 7); and the share
 of the pursuer's moves after that first sighting that land within 2 cells of a
 cell the evader had already visited ("tracing").
-    python3 experiments/trace.py [PRESET] [N]        # default: sim10 30
+    python3 experiments/trace.py [PRESET] [N] [FROM] [--first]   # default: sim10 30 1
+With --first the agents are the first specification's (a scenario laid over the
+preset with decision.route "straight", avoid "none", separation "share");
+without it, today's default agent.
 """
 import json, os, subprocess, sys, tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PEG = os.environ.get("PEG", os.path.join(HERE, "..", "target", "release", "peg"))
-preset = sys.argv[1] if len(sys.argv) > 1 else "sim10"
-n = int(sys.argv[2]) if len(sys.argv) > 2 else 30
+args = [a for a in sys.argv[1:] if a != "--first"]
+first_spec = "--first" in sys.argv[1:]
+preset = args[0] if len(args) > 0 else "sim10"
+n = int(args[1]) if len(args) > 1 else 30
+start = int(args[2]) if len(args) > 2 else 1
 
 cheb = lambda a, b: max(abs(a[0] - b[0]), abs(a[1] - b[1]))
 rows = []
 with tempfile.TemporaryDirectory() as tmp:
-    for seed in range(1, n + 1):
+    scenario = ["--preset", preset]
+    if first_spec:
+        path = os.path.join(tmp, "first.toml")
+        with open(path, "w") as f:
+            f.write(f'base = "{preset}"\n[decision]\nroute = "straight"\navoid = "none"\nseparation = "share"\n')
+        scenario = [path]
+    for seed in range(start, start + n):
         out = os.path.join(tmp, str(seed))
-        subprocess.run([PEG, "run", "--preset", preset, "--mode", "pe", "--seed", str(seed),
+        subprocess.run([PEG, "run", *scenario, "--mode", "pe", "--seed", str(seed),
                         "--in-process", "--out", out], check=True, capture_output=True)
         lines = [json.loads(l) for l in open(os.path.join(out, "replay.jsonl"))]
         head = lines[0]
@@ -43,7 +56,8 @@ with tempfile.TemporaryDirectory() as tmp:
         outcome = json.load(open(os.path.join(out, "result.json")))["outcome"]
         rows.append((seed, outcome, d0, min(dists), dists[-1], sighted, near / after if after else None))
 
-print(f"**{preset}, pe, seeds 1..{n}: pursuer-evader distance (Chebyshev)**\n")
+agent = "first specification" if first_spec else "today's default agent"
+print(f"**{preset}, pe, seeds {start}..{start + n - 1}, {agent}: pursuer-evader distance (Chebyshev)**\n")
 print("| seeds | outcome | start (mean) | min (mean) | end (mean) | sighted (d <= 7) | pursuer moves on the evader's trail after sighting |")
 print("|---|---|---|---|---|---|---|")
 for oc in sorted({r[1] for r in rows}):
