@@ -32,21 +32,26 @@ FIRST = " (first spec)"
 
 
 def csv_path(name):
-    """NAME.csv, or its shards NAME.1.csv, NAME.2.csv, ... joined (one header) into a temporary file."""
+    """NAME.csv, or its shards NAME.1.csv, NAME.2.csv, ... (and NAME.csv beside them, if a sweep
+    wrote one) joined into a temporary file: one header, each key once."""
     whole = os.path.join(HERE, name + ".csv")
     shards = sorted(glob.glob(os.path.join(HERE, glob.escape(name) + ".[0-9]*.csv")))
     if not shards:
         return whole
     joined = os.path.join(TMP, name + ".csv")
     if not os.path.exists(joined):
+        seen = set()
         with open(joined, "w") as out:
             for i, s in enumerate(([whole] if os.path.exists(whole) else []) + shards):
                 with open(s) as f:
                     header = f.readline()
                     if i == 0:
                         out.write(header)
-                    body = f.read()
-                    out.write(body if body.endswith("\n") or not body else body + "\n")
+                    for line in f:
+                        key = line.split(",", 1)[0]
+                        if line.endswith("\n") and key not in seen:  # a torn last line is left out, as peg does
+                            seen.add(key)
+                            out.write(line)
     return joined
 
 
