@@ -265,8 +265,13 @@ impl Agent {
         let rng = Stream::new(cfg.seed, cfg.stream_role(), Purpose::FisInputs);
         let learner = cfg.new_learner();
         let radii = crate::reference::radii_for(&cfg, &net);
-        let route = (cfg.decision.route == Route::Memory)
-            .then(|| Box::new(RouteFinder::with_costs(radii, cfg.decision.route_penalty)));
+        let route = (cfg.decision.route == Route::Memory).then(|| {
+            Box::new(RouteFinder::with_costs(
+                radii,
+                cfg.decision.route_penalty,
+                cfg.decision.route_scaling,
+            ))
+        });
         Agent {
             cfg,
             net,

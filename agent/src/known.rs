@@ -70,9 +70,10 @@ pub(crate) struct KnownMap {
     pub(crate) height: i32,
     pub(crate) known: Vec<u8>,
     /// What entering the cell costs above a go step ([`GO_COST`]): the
-    /// slow-go surcharge plus the penalty of every known radius covering
-    /// it; [`INF`] when impassable. One array, read once per neighbour on
-    /// the searches' hot path; zero (plain) in untouched, zeroed pages.
+    /// slow-go surcharge in the low bits and the number of known radii
+    /// covering it above [`RADII_SHIFT`] (each costs the penalty);
+    /// [`INF`] when impassable. One array, read once per neighbour on the
+    /// searches' hot path; zero (plain) in untouched, zeroed pages.
     extra: Vec<u32>,
     /// Cells whose cost to enter changed since [`KnownMap::take_changed`].
     changed: Vec<usize>,
@@ -82,9 +83,20 @@ pub(crate) struct KnownMap {
     rough: (i32, i32, i32, i32),
     /// The separation radius the costs give obstacles of type 1 and 2.
     radii: [i32; 2],
-    /// The extra cost per obstacle whose radius covers a cell.
+    /// The extra cost per obstacle whose radius covers a cell, read when a
+    /// cost is: the route may change it between searches
+    /// ([`KnownMap::set_penalty`]).
     penalty: u32,
+    /// Known enterable cells, and those of them inside some radius
+    /// ([`KnownMap::coverage`]).
+    enterable: u32,
+    covered: u32,
 }
+
+/// In [`KnownMap::extra`], the count of covering radii sits above the
+/// slow-go surcharge: `count << RADII_SHIFT | surcharge`.
+const RADII_SHIFT: u32 = 16;
+const SURCHARGE_MASK: u32 = (1 << RADII_SHIFT) - 1;
 
 impl Default for KnownMap {
     /// No grid yet, the `dstar` policy's costs: [`KnownMap::ensure`]
@@ -120,6 +132,8 @@ impl KnownMap {
             rough: NO_ROUGH,
             radii,
             penalty,
+            enterable: 0,
+            covered: 0,
         }
     }
 
@@ -203,6 +217,10 @@ impl KnownMap {
                 SLOW_GO => self.surcharge(i, SLOW_GO_COST - GO_COST),
                 _ => {}
             }
+            if code != BLOCKED {
+                self.enterable += 1;
+                self.covered += u32::from(self.extra[i] >> RADII_SHIFT != 0);
+            }
             if code != GO {
                 self.changed.push(i);
                 self.roughen(c);
@@ -216,7 +234,7 @@ impl KnownMap {
                     for dx in -r..=r {
                         let o = Cell::new(c.x + dx, c.y + dy);
                         if let Some(j) = self.index(o) {
-                            self.surcharge(j, self.penalty);
+                            self.cover(j);
                             self.changed.push(j);
                             self.roughen(o);
                         }
@@ -234,6 +252,7 @@ impl KnownMap {
         self.extra.fill(0);
         self.changed.clear();
         self.rough = NO_ROUGH;
+        (self.enterable, self.covered) = (0, 0);
         let mut cells: Vec<Cell> = memory.visits.keys().copied().collect();
         cells.sort_unstable_by_key(|c| (c.y, c.x));
         for c in cells {
@@ -258,6 +277,10 @@ impl KnownMap {
         if let Some(i) = self.index(c)
             && self.known[i] != BLOCKED
         {
+            if self.known[i] != UNKNOWN {
+                self.enterable -= 1;
+                self.covered -= u32::from(self.extra[i] >> RADII_SHIFT != 0);
+            }
             self.known[i] = BLOCKED;
             self.extra[i] = INF;
             self.changed.push(i);
@@ -265,13 +288,38 @@ impl KnownMap {
         }
     }
 
-    /// Raises the cost of entering cell `i` by `by` (an impassable cell
-    /// stays so; a passable one never reaches [`INF`]).
+    /// Adds the slow-go surcharge `by` to cell `i` (an impassable cell
+    /// stays so).
     fn surcharge(&mut self, i: usize, by: u32) {
         let e = &mut self.extra[i];
         if *e != INF {
-            *e = e.saturating_add(by).min(INF - 1 - GO_COST - DIAGONAL_COST);
+            *e += by;
         }
+    }
+
+    /// One more known radius covers cell `i` (an impassable cell stays so).
+    fn cover(&mut self, i: usize) {
+        let e = &mut self.extra[i];
+        if *e == INF {
+            return;
+        }
+        let count = *e >> RADII_SHIFT;
+        if count == 0 && matches!(self.known[i], GO | SLOW_GO) {
+            self.covered += 1;
+        }
+        // A cell can lie in at most (2 x 3 + 1)^2 = 49 radii of 3 cells.
+        *e = ((count + 1).min(SURCHARGE_MASK) << RADII_SHIFT) | (*e & SURCHARGE_MASK);
+    }
+
+    /// The known enterable cells and how many of them lie inside some
+    /// known radius.
+    pub(crate) fn coverage(&self) -> (u32, u32) {
+        (self.enterable, self.covered)
+    }
+
+    /// The penalty per covering radius of the searches to come.
+    pub(crate) fn set_penalty(&mut self, penalty: u32) {
+        self.penalty = penalty;
     }
 
     /// Takes cell `c`, no longer plain, into [`KnownMap::rough`].
@@ -328,7 +376,7 @@ impl KnownMap {
     pub(crate) fn enter_cost(&self, i: usize) -> u32 {
         match self.extra[i] {
             INF => INF,
-            e => GO_COST + e,
+            e => GO_COST + (e & SURCHARGE_MASK) + (e >> RADII_SHIFT) * self.penalty,
         }
     }
 
@@ -337,7 +385,7 @@ impl KnownMap {
     /// cells.
     #[inline]
     pub(crate) fn is_plain(&self, i: usize) -> bool {
-        self.extra[i] == 0
+        self.enter_cost(i) == GO_COST
     }
 
     /// The cost of the move by `m` onto cell `to`.

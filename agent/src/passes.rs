@@ -205,6 +205,32 @@ impl Agent {
                 target: temp,
             });
         }
+        let best = self.pass2_choice(pos, aim2, &fused2, mix2, obs, w);
+        match best {
+            Some(m) => Decision {
+                step: Some(m),
+                kind: StepKind::Fuzzy,
+                temp_destination: Some(temp),
+                violations: self.violations(pos.step(m)),
+                delay_high: delay >= self.cfg.decision.high_delay,
+            },
+            None => self.backtrack(pos, w, Some(temp)),
+        }
+    }
+
+    /// Pass 2's move (`SPEC §6.4`): the best candidate of the 3 x 3 on the
+    /// fused map, the bad ones dropped unless every open one is, and those
+    /// inside a radius (`decision.avoid`) unless every remaining one is or
+    /// the destination is near; `None` when no candidate is open.
+    fn pass2_choice(
+        &self,
+        pos: Cell,
+        aim2: Aim,
+        fused2: &Map,
+        mix2: PursuerMix,
+        obs: &Observation,
+        w: &Window<'_>,
+    ) -> Option<Move> {
         let candidates = Move::ALL.map(|m| pos.step(m));
         let open = |c: &Cell| !self.forbidden(w, *c);
         let all_bad = candidates.iter().filter(|c| open(c)).all(|c| self.bad(*c));
@@ -219,6 +245,13 @@ impl Agent {
                 .iter()
                 .filter(|c| open(c) && (all_bad || !self.bad(**c)))
                 .all(unsafe_);
+        // The route's next cell gets `decision.route_bonus` (docs/model.md,
+        // "Route bonus"), unless the evader has intel on its pursuer: then
+        // the probability map is its evasion and no route overrides it.
+        let (route_next, route_bonus) = match (&self.route, mix2) {
+            (Some(r), PursuerMix::None) => (r.next, self.cfg.decision.route_bonus),
+            _ => (None, 0.0),
+        };
         let mut best: Option<(f64, f64, Move)> = None;
         for m in Move::ALL {
             let c = pos.step(m);
@@ -226,21 +259,17 @@ impl Agent {
                 continue;
             }
             let i = maps::index_of(pos, c).expect("neighbour");
-            let (u, t) = (fused2[i], self.tie_cost(pos, c, aim2));
+            let bonus = if Some(c) == route_next {
+                route_bonus
+            } else {
+                0.0
+            };
+            let (u, t) = (fused2[i] + bonus, self.tie_cost(pos, c, aim2));
             if best.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
                 best = Some((u, t, m));
             }
         }
-        match best {
-            Some((_, _, m)) => Decision {
-                step: Some(m),
-                kind: StepKind::Fuzzy,
-                temp_destination: Some(temp),
-                violations: self.violations(pos.step(m)),
-                delay_high: delay >= self.cfg.decision.high_delay,
-            },
-            None => self.backtrack(pos, w, Some(temp)),
-        }
+        best.map(|(_, _, m)| m)
     }
 
     /// Fires the systems of the metarule for every obstacle of the 9 x 9

@@ -25,7 +25,7 @@
 use crate::agent::{Agent, Aim};
 use crate::known::{INF, KnownMap, heuristic};
 use crate::window::{PERCEPT_RADIUS, Window};
-use peg_world::scenario::Avoid;
+use peg_world::scenario::{Avoid, RouteScaling};
 use peg_world::{Cell, Move, ObstacleType};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -58,6 +58,12 @@ pub(crate) struct RouteFinder {
     path: Vec<usize>,
     /// Cells the last search expanded (0 when none ran).
     pub(crate) expanded: u32,
+    /// The first cell of the last path found; `None` when none was.
+    pub(crate) next: Option<Cell>,
+    /// `decision.route_penalty`, the penalty in sparse clutter, and how
+    /// it follows the clutter seen.
+    base_penalty: u32,
+    scaling: RouteScaling,
 }
 
 /// The two shapes of a path of least moves between two cells whose cost
@@ -70,8 +76,9 @@ enum Shape {
 
 impl RouteFinder {
     /// A route whose costs give obstacles of type 1 and 2 the separation
-    /// radii `radii` and charge `penalty` per radius covering a cell.
-    pub(crate) fn with_costs(radii: [i32; 2], penalty: u32) -> RouteFinder {
+    /// radii `radii` and charge `penalty` per radius covering a cell,
+    /// scaled by `scaling`.
+    pub(crate) fn with_costs(radii: [i32; 2], penalty: u32, scaling: RouteScaling) -> RouteFinder {
         RouteFinder {
             map: KnownMap::with_costs(radii, penalty),
             node: Vec::new(),
@@ -80,6 +87,9 @@ impl RouteFinder {
             open: BinaryHeap::new(),
             path: Vec::new(),
             expanded: 0,
+            next: None,
+            base_penalty: penalty,
+            scaling,
         }
     }
 
@@ -97,6 +107,8 @@ impl RouteFinder {
         }
         // Every search starts afresh: no change needs replaying.
         self.map.clear_changed();
+        let p = scaled_penalty(self.base_penalty, self.scaling, self.map.coverage());
+        self.map.set_penalty(p);
     }
 
     /// Cell `i`'s cost from the start in this search; [`INF`] if unreached.
@@ -121,6 +133,7 @@ impl RouteFinder {
     /// goal is known to be impassable, or on the goal.
     pub(crate) fn waypoint(&mut self, start: Cell, goal: Cell, horizon: i32) -> Option<Cell> {
         self.expanded = 0;
+        self.next = None;
         let (s, gi) = (self.map.index(start)?, self.map.index(goal)?);
         // No path ends on a cell that cannot be entered; without this the
         // search would expand its whole budget to find that out.
@@ -136,6 +149,15 @@ impl RouteFinder {
             let c = self.map.cell(at);
             at = self.map.index(Cell::new(c.x - dx, c.y - dy))?;
         }
+        self.next = match (self.path.last(), shape) {
+            (Some(&i), _) => Some(self.map.cell(i)),
+            (None, Some(sh)) => sh
+                .moves(start, goal)
+                .into_iter()
+                .find(|&(_, n)| n > 0)
+                .map(|(m, _)| start.step(m)),
+            (None, None) => Some(goal),
+        };
         for &i in self.path.iter().rev() {
             let c = self.map.cell(i);
             if c.chebyshev(start) >= horizon {
@@ -231,6 +253,34 @@ impl RouteFinder {
     }
 }
 
+/// The share of known enterable cells inside some radius up to which
+/// [`RouteScaling::Coverage`] keeps the full penalty: about what the
+/// default terrain's obstacles (density 0.02) cover with the default
+/// reference radii.
+const SPARSE_COVERAGE: f64 = 0.3;
+
+/// The route's penalty per covering radius (`docs/model.md`, "Dense
+/// clutter"): the full `base` while at most [`SPARSE_COVERAGE`] of the
+/// known enterable cells lie inside a radius, then `base` times the
+/// square of the uncovered share relative to that (a quarter uncovered,
+/// as at obstacle density 0.08: an eighth of the penalty). Under the
+/// freespace assumption a high penalty sends the agent around every field
+/// it has seen into ground it has not, which in dense clutter is as
+/// covered: it explores instead of crossing. Tuned on default-scenario
+/// seeds 1-20 at obstacle densities 0.02, 0.04 and 0.08.
+pub(crate) fn scaled_penalty(
+    base: u32,
+    scaling: RouteScaling,
+    (enterable, covered): (u32, u32),
+) -> u32 {
+    if scaling == RouteScaling::Fixed || enterable == 0 {
+        return base;
+    }
+    let uncovered = 1.0 - f64::from(covered) / f64::from(enterable);
+    let g = (uncovered / (1.0 - SPARSE_COVERAGE)).powi(2).min(1.0);
+    (f64::from(base) * g).round() as u32
+}
+
 /// An open-list entry as one integer, so that the heap compares one key:
 /// `f` first, then the larger `g`, then the lower cell index.
 #[inline]
@@ -290,6 +340,10 @@ impl Agent {
             Avoid::None => false,
             Avoid::Own => self.violations(c) > 0,
             Avoid::Reference => self.reference_violations(c) > 0,
+            Avoid::Route => {
+                self.route.as_ref().and_then(|r| r.next) != Some(c)
+                    && self.reference_violations(c) > 0
+            }
         }
     }
 

@@ -189,6 +189,12 @@ pub struct DecisionSettings {
     /// `route = "memory"`: the extra cost, in tenths of a go tick, of
     /// entering a cell per obstacle whose reference radius covers it.
     pub route_penalty: u32,
+    /// Whether that penalty falls as the known ground fills with radii
+    /// (`docs/model.md`, "Dense clutter").
+    pub route_scaling: RouteScaling,
+    /// `route = "memory"`: the utility pass 2 adds to the route's next
+    /// cell when the agent has no intel on a pursuer; 0 turns it off.
+    pub route_bonus: f64,
     /// How the separation map weighs the circles that cover a cell.
     pub separation: SeparationWeights,
     /// Which pass-2 candidates inside a separation radius are dropped.
@@ -214,10 +220,27 @@ pub enum Avoid {
     /// None (the first specification).
     None,
     /// Inside the reference radius of an obstacle (the agent's attributes).
-    #[default]
     Reference,
     /// Inside a radius the fired systems gave (the agent's own).
     Own,
+    /// Inside a reference radius, except the next cell of the agent's
+    /// route (`decision.route = "memory"`), which crosses a radius only
+    /// where going around costs more (`docs/model.md`).
+    #[default]
+    Route,
+}
+
+/// How the route's penalty per radius follows the clutter the agent has
+/// seen (`docs/model.md`, "Dense clutter").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RouteScaling {
+    /// `route_penalty` whatever the clutter.
+    Fixed,
+    /// Scaled down once more than 30 % of the known enterable cells lie
+    /// inside some radius, where going around every radius no longer pays.
+    #[default]
+    Coverage,
 }
 
 /// What the fuzzy agent's two passes and greedy step aim at.
@@ -244,8 +267,10 @@ impl Default for DecisionSettings {
             high_delay: 6.5,
             route: Route::Memory,
             route_penalty: 150,
+            route_scaling: RouteScaling::Coverage,
+            route_bonus: 0.2,
             separation: SeparationWeights::Any,
-            avoid: Avoid::Reference,
+            avoid: Avoid::Route,
         }
     }
 }

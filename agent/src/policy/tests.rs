@@ -5,9 +5,10 @@
 use super::dstar::{DIAGONAL_COST, GO_COST, PENALTY, Planner, SEPARATION, SLOW_GO_COST};
 use super::*;
 use crate::observation::{Intel, StepKind};
-use crate::route::RouteFinder;
+use crate::route::{RouteFinder, scaled_penalty};
 use crate::window::Window;
 use peg_world::rng::{Purpose, Role, Stream};
+use peg_world::scenario::RouteScaling;
 use peg_world::scenario::{AgentSpec, Agents, FisSettings};
 use peg_world::{Cell, Mode, Move, Terrain, build_terrain};
 use std::sync::OnceLock;
@@ -300,6 +301,7 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
     // search over the same known map, ties to the first in move order.
     let mut fallback = 0;
     let mut waypoints = 0;
+    let mut penalties = std::collections::BTreeSet::new();
     for seed in 0..12u64 {
         let mut rng = Stream::new(seed, Role::World, Purpose::Positions);
         let (w, h) = (36u32, 28u32);
@@ -324,7 +326,9 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
         let t = Terrain::from_layers(w, h, vec![0.5; n], regions, obst).unwrap();
         let v = t.view();
         let mut planner = Planner::default();
-        let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY);
+        let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY, RouteScaling::Fixed);
+        // The fuzzy agent's default: a penalty that the coverage scales.
+        let mut scaled = RouteFinder::with_costs([SEPARATION; 2], 150, RouteScaling::Coverage);
         let mut pos = start;
         let mut known = vec![false; n];
         for step in 0..200 {
@@ -342,49 +346,66 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
                 }
             }
             let got = planner.next(pos, dest, |c| win.is_enterable(c) && !refused(c));
-            // The same cost model, from the known cells.
-            let costs = |c: Cell| -> Option<u32> {
-                let i = (c.y as u32 * w + c.x as u32) as usize;
-                if known[i] && !v.is_enterable(c) {
-                    return None;
-                }
-                // Unknown cells: go, but near known obstacles all the same.
-                let base = if known[i] && v.region(c) == peg_world::Region::SlowGo {
-                    SLOW_GO_COST
-                } else {
-                    GO_COST
-                };
+            let known_at = |c: Cell| v.contains(c) && known[(c.y as u32 * w + c.x as u32) as usize];
+            // Known obstacles whose radius covers cell c.
+            let near = |c: Cell| -> u32 {
                 let mut near = 0;
                 for dy in -SEPARATION..=SEPARATION {
                     for dx in -SEPARATION..=SEPARATION {
                         let o = Cell::new(c.x + dx, c.y + dy);
-                        if v.contains(o)
-                            && known[(o.y as u32 * w + o.x as u32) as usize]
-                            && v.obstacle(o).is_some()
-                        {
+                        if known_at(o) && v.obstacle(o).is_some() {
                             near += 1;
                         }
                     }
                 }
-                Some(base + PENALTY * near)
+                near
             };
+            // The same cost model, from the known cells, at penalty p.
+            let costs_at = |p: u32| {
+                move |c: Cell| -> Option<u32> {
+                    if known_at(c) && !v.is_enterable(c) {
+                        return None;
+                    }
+                    // Unknown cells: go, but near known obstacles all the same.
+                    let base = if known_at(c) && v.region(c) == peg_world::Region::SlowGo {
+                        SLOW_GO_COST
+                    } else {
+                        GO_COST
+                    };
+                    Some(base + p * near(c))
+                }
+            };
+            let costs = costs_at(PENALTY);
             let dist = dijkstra(&costs, w as i32, h as i32, dest, false);
             // The fuzzy agent's route over the same known map: its
             // waypoint lies on a least-cost path, 4 cells out or the goal.
             route.look(&win, None);
-            if let Some(wp) = route.waypoint(pos, dest, 4) {
-                let from = dijkstra(&costs, w as i32, h as i32, pos, true);
-                let at = |c: Cell| (c.y as u32 * w + c.x as u32) as usize;
-                assert_eq!(
-                    from[at(wp)].saturating_add(dist[at(wp)]),
-                    dist[at(pos)],
-                    "seed {seed} at {pos}: waypoint {wp} off every least-cost path"
-                );
-                assert!(wp == dest || pos.chebyshev(wp) == 4, "{pos} -> {wp}");
-                waypoints += 1;
-            } else {
-                assert_eq!(dist[(pos.y as u32 * w + pos.x as u32) as usize], u32::MAX);
+            waypoints += check_route(&mut route, &costs, (w, h), pos, dest, seed, &dist);
+            // The scaled route counts the known enterable cells and those
+            // inside a radius as a full scan does, and searches at the
+            // penalty those counts give.
+            let mut counts = (0, 0);
+            for c in (0..h as i32).flat_map(|y| (0..w as i32).map(move |x| Cell::new(x, y))) {
+                if known_at(c) && v.is_enterable(c) {
+                    counts.0 += 1;
+                    counts.1 += u32::from(near(c) > 0);
+                }
             }
+            scaled.look(&win, None);
+            assert_eq!(scaled.map.coverage(), counts, "seed {seed} at {pos}");
+            let p = scaled_penalty(150, RouteScaling::Coverage, counts);
+            penalties.insert(p);
+            let scaled_costs = costs_at(p);
+            let scaled_dist = dijkstra(&scaled_costs, w as i32, h as i32, dest, false);
+            check_route(
+                &mut scaled,
+                &scaled_costs,
+                (w, h),
+                pos,
+                dest,
+                seed,
+                &scaled_dist,
+            );
             let mut want: Option<(u32, Move)> = None;
             for m in Move::ALL {
                 let c = pos.step(m);
@@ -415,6 +436,49 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
     }
     assert!(fallback > 0, "no decision without a least-cost neighbour");
     assert!(waypoints > 100, "{waypoints} waypoints checked");
+    assert!(
+        penalties.len() > 3 && penalties.contains(&150),
+        "penalties searched at: {penalties:?}"
+    );
+}
+
+/// The route's waypoint towards `dest` from `pos` lies on a least-cost path
+/// of `costs` (whose cost-to-goal is `dist`), 4 cells out or the goal, and
+/// its next cell is a neighbour on such a path; no waypoint only when no
+/// path exists. Returns the waypoints checked (0 or 1).
+fn check_route(
+    route: &mut RouteFinder,
+    costs: &dyn Fn(Cell) -> Option<u32>,
+    (w, h): (u32, u32),
+    pos: Cell,
+    dest: Cell,
+    seed: u64,
+    dist: &[u32],
+) -> usize {
+    let at = |c: Cell| (c.y as u32 * w + c.x as u32) as usize;
+    let Some(wp) = route.waypoint(pos, dest, 4) else {
+        assert_eq!(dist[at(pos)], u32::MAX, "seed {seed} at {pos}: no waypoint");
+        assert_eq!(route.next, None);
+        return 0;
+    };
+    let from = dijkstra(costs, w as i32, h as i32, pos, true);
+    let on_path = |c: Cell| from[at(c)].saturating_add(dist[at(c)]) == dist[at(pos)];
+    assert!(
+        on_path(wp),
+        "seed {seed} at {pos}: waypoint {wp} off every least-cost path"
+    );
+    assert!(wp == dest || pos.chebyshev(wp) == 4, "{pos} -> {wp}");
+    let next = route.next.expect("a next cell with a waypoint");
+    assert_eq!(
+        pos.chebyshev(next),
+        1,
+        "seed {seed}: next {next} from {pos}"
+    );
+    assert!(
+        on_path(next),
+        "seed {seed} at {pos}: next {next} off every least-cost path"
+    );
+    1
 }
 
 /// One rover game's decisions with `policy` on the default terrain of
@@ -582,7 +646,7 @@ fn the_route_waypoint_follows_a_least_cost_path_out_of_the_percept_zone() {
     }
     let t = Terrain::from_layers(w, h, vec![0.5; n], regions, vec![0; n]).unwrap();
     let mut planner = Planner::default();
-    let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY);
+    let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY, RouteScaling::Fixed);
     let mut pos = Cell::new(4, 2);
     let goal = Cell::new(30, 2);
     let mut steps = 0;
@@ -623,4 +687,28 @@ fn the_route_waypoint_follows_a_least_cost_path_out_of_the_percept_zone() {
             .is_some()
     );
     assert!(route.expanded > 0);
+}
+
+#[test]
+fn the_route_penalty_falls_only_past_sparse_coverage() {
+    let p = |scaling, enterable, covered| scaled_penalty(160, scaling, (enterable, covered));
+    assert_eq!(p(RouteScaling::Coverage, 0, 0), 160, "nothing known yet");
+    assert_eq!(
+        p(RouteScaling::Coverage, 100, 30),
+        160,
+        "sparse: the full penalty"
+    );
+    assert_eq!(
+        p(RouteScaling::Coverage, 100, 0),
+        160,
+        "never above the full penalty"
+    );
+    // A quarter uncovered: (0.25 / 0.7)^2 of the penalty.
+    assert_eq!(p(RouteScaling::Coverage, 100, 75), 20);
+    assert_eq!(
+        p(RouteScaling::Coverage, 100, 100),
+        0,
+        "all covered: no detour pays"
+    );
+    assert_eq!(p(RouteScaling::Fixed, 100, 75), 160);
 }

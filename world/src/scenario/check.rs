@@ -143,6 +143,7 @@ impl Scenario {
             ),
             ("decision.wetting_cells", f64::from(d.wetting_cells), 80.0),
             ("decision.high_delay", d.high_delay, 10.0),
+            ("decision.route_bonus", d.route_bonus, 1.0),
             (
                 "decision.route_penalty",
                 f64::from(d.route_penalty),
