@@ -11,6 +11,7 @@
 use crate::maps::{CELLS, Map, Maps};
 use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
+use crate::passes::PassInputs;
 use crate::perception::{Metazone, Percept, octant_bearing};
 use crate::route::RouteFinder;
 use crate::state::{AgentState, Delta};
@@ -515,15 +516,19 @@ impl Agent {
     /// What every pass reads besides its target: the metarule and the
     /// systems it fires (`SPEC §4.1`, `§6.1`), the percept inputs (`§4.2`)
     /// and the heights of the 9 x 9.
-    pub(crate) fn pass_inputs(&self, w: &Window<'_>) -> (usize, [bool; 3], Percept, [f32; CELLS]) {
+    pub(crate) fn pass_inputs(&self, w: &Window<'_>) -> PassInputs {
         let meta = Metazone::observe(w, self.cfg.decision.clutter_threshold);
         let (rule, fire) = meta.metarule();
-        let percept = Percept::observe(w);
         let mut heights = [0f32; CELLS];
         for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
             heights[i] = w.height(c);
         }
-        (rule, fire, percept, heights)
+        PassInputs {
+            rule,
+            fire,
+            percept: Percept::observe(w),
+            heights,
+        }
     }
 
     // The parts of a decision the other policies share (`crate::policy`):
@@ -601,8 +606,8 @@ impl Agent {
         if self.scratch.obstacles.is_empty() {
             return 0;
         }
-        let (_, fire, percept, heights) = self.pass_inputs(w);
-        self.pass(pos, target, opponent, fire, percept, &heights, w);
+        let view = self.pass_inputs(w);
+        self.pass(pos, target, opponent, &view, w);
         self.violations(next)
     }
 

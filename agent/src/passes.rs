@@ -5,12 +5,25 @@
 //! greedy step when no obstacle is in the 9 x 9. What calls them, and the
 //! agent's memory, is `crate::agent`; this module only scores and picks.
 
+use crate::agent::AgentConfig;
 use crate::agent::{
     Agent, Aim, BAD_SCORE, FORBIDDEN_SCORE, ObstacleOut, PassSnapshot, Snapshot, TIE, circular_mean,
 };
 use crate::maps::{self, CELLS, Map, Maps, PursuerMix};
+use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Percept};
+
+/// What both passes of a decision read of the window (`SPEC §4`): the
+/// metarule and the systems it fires, the percept zone's measures, and
+/// the heights of the 9 x 9.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PassInputs {
+    pub(crate) rule: usize,
+    pub(crate) fire: [bool; 3],
+    pub(crate) percept: Percept,
+    pub(crate) heights: [f32; CELLS],
+}
 use crate::window::{PERCEPT_RADIUS, Window};
 use peg_world::scenario::{AgentRole, SeparationWeights};
 use peg_world::{Cell, Move, ObstacleType};
@@ -142,25 +155,17 @@ impl Agent {
         w: &Window<'_>,
         mut snap: Option<&mut Snapshot>,
     ) -> Decision {
-        let (rule, fire, percept, heights) = self.pass_inputs(w);
+        let view = self.pass_inputs(w);
+        let rule = view.rule;
         let forbidden = self.forbidden_mask(pos, w);
         if let Some(s) = snap.as_deref_mut() {
             s.metarule = Some(rule);
         }
 
         // Pass 1: the best cell of the 9 x 9 becomes the temporary destination.
-        let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, fire, percept, &heights, w);
+        let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, &view, w);
         let fused1 = maps1.fuse(mix1, self.cfg.learning_tuning.map_weight);
-        let mut temp: Option<(f64, f64, Cell)> = None;
-        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
-            if forbidden[i] {
-                continue;
-            }
-            let (u, t) = (fused1[i], self.tie_cost(pos, c, aim));
-            if temp.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
-                temp = Some((u, t, c));
-            }
-        }
+        let temp = self.temp_destination(pos, aim, &fused1, &forbidden, w);
         if let Some(s) = snap.as_deref_mut() {
             s.pass1 = Some(PassSnapshot {
                 maps: maps1,
@@ -169,7 +174,7 @@ impl Agent {
                 target: aim.target,
             });
         }
-        let Some((_, _, temp)) = temp else {
+        let Some(temp) = temp else {
             return self.backtrack(pos, w, None);
         };
 
@@ -178,7 +183,7 @@ impl Agent {
             target: temp,
             ..aim
         };
-        let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, fire, percept, &heights, w);
+        let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, &view, w);
         // SPEC §6.2-6.3: with learning, pass 2 adds the learner's ranks of
         // the 8 moves as a fourth map, and the weights change.
         if let (Some(l), Some(here)) = (&self.learner, self.here) {
@@ -216,6 +221,29 @@ impl Agent {
             },
             None => self.backtrack(pos, w, Some(temp)),
         }
+    }
+
+    /// Pass 1's temporary destination (`SPEC §6.4`): the best cell of the
+    /// 9 x 9 on the fused map that is not forbidden, ties by the role's rule.
+    fn temp_destination(
+        &self,
+        pos: Cell,
+        aim: Aim,
+        fused1: &Map,
+        forbidden: &[bool; CELLS],
+        w: &Window<'_>,
+    ) -> Option<Cell> {
+        let mut temp: Option<(f64, f64, Cell)> = None;
+        for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
+            if forbidden[i] {
+                continue;
+            }
+            let (u, t) = (fused1[i], self.tie_cost(pos, c, aim));
+            if temp.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
+                temp = Some((u, t, c));
+            }
+        }
+        temp.map(|(_, _, c)| c)
     }
 
     /// Pass 2's move (`SPEC §6.4`): the best candidate of the 3 x 3 on the
@@ -272,110 +300,52 @@ impl Agent {
         best.map(|(_, _, m)| m)
     }
 
-    /// Fires the systems of the metarule for every obstacle of the 9 x 9
-    /// towards `target` and builds the maps of one pass (`SPEC §4.2`,
-    /// `§6.1`, `§6.2`). Leaves the per-obstacle outputs and separation radii
+    /// One pass (`SPEC §6.4`) towards `target`: the metarule's systems
+    /// fired for every obstacle of the 9 x 9, then the maps built from
+    /// their outputs. Leaves the per-obstacle outputs and separation radii
     /// in the scratch buffers.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn pass(
         &mut self,
         pos: Cell,
         target: Cell,
         opponent: Intel,
-        fire: [bool; 3],
-        percept: Percept,
-        heights: &[f32; CELLS],
+        view: &PassInputs,
         w: &Window<'_>,
     ) -> (Maps, PursuerMix) {
-        let cfg = &self.cfg;
-        let target_bearing = pos.bearing_to(target);
-        let h_agent = w.height(pos);
-        self.scratch.outs.clear();
+        self.fire_systems(pos, target, view, w);
+        let mut result = self.build_maps(pos, &view.heights, w);
+        let (mix, prob) = self.probability(pos, target, opponent);
+        result.probability = prob;
+        (result, mix)
+    }
+
+    /// The outputs of the fired systems for every obstacle of the 9 x 9
+    /// towards `target` into `scratch.outs` (`SPEC §4.2`, `§6.1`).
+    fn fire_systems(&mut self, pos: Cell, target: Cell, view: &PassInputs, w: &Window<'_>) {
+        let firing = Firing {
+            net: &self.net,
+            cfg: &self.cfg,
+            pos,
+            h_agent: w.height(pos),
+            target_bearing: pos.bearing_to(target),
+            view,
+            w,
+        };
         let mut inputs = Inputs {
-            mode: cfg.inputs,
+            mode: self.cfg.inputs,
             rng: &mut self.rng,
         };
+        self.scratch.outs.clear();
         for &(cell, kind) in &self.scratch.obstacles {
-            let attrs = match kind {
-                ObstacleType::Type1 => cfg.obstacles.type1,
-                ObstacleType::Type2 => cfg.obstacles.type2,
-            };
-            let dist = pos.distance(cell);
-            let mut o = ObstacleOut {
-                cell,
-                steer: None,
-                separation: None,
-                climb: None,
-                delay: 0.0,
-            };
-            let (mut steers, mut seps) = ([0.0f64; 2], [0.0f64; 2]);
-            let (mut ns, mut nsep) = (0, 0);
-            if fire[0] {
-                let x = [
-                    inputs.attribute(cfg.camouflage),
-                    inputs.altitude(h_agent, w.height(cell)),
-                    inputs.trafficability(percept.traffic),
-                    inputs.direction(target_bearing),
-                ];
-                let mut y = [0.0; 3];
-                let r = self.net.system(1).evaluate(&x, &mut y);
-                if r.fired(0) {
-                    o.climb = Some(y[0]);
-                }
-                if r.fired(1) {
-                    o.delay = o.delay.max(y[1]);
-                }
-                if r.fired(2) {
-                    steers[ns] = y[2];
-                    ns += 1;
-                }
-            }
-            if fire[1] {
-                let x = [
-                    inputs.attribute(cfg.armour),
-                    dist,
-                    inputs.attribute(attrs.penetrability),
-                    inputs.attribute(attrs.lethality),
-                ];
-                let mut y = [0.0; 3];
-                let r = self.net.system(2).evaluate(&x, &mut y);
-                if r.fired(0) {
-                    seps[nsep] = y[0];
-                    nsep += 1;
-                }
-                if r.fired(1) {
-                    o.delay = o.delay.max(y[1]);
-                }
-            }
-            if fire[2] {
-                let x = [
-                    pos.bearing_to(cell),
-                    dist,
-                    inputs.clutter(percept.clutter),
-                    inputs.direction(target_bearing),
-                ];
-                let mut y = [0.0; 3];
-                let r = self.net.system(3).evaluate(&x, &mut y);
-                if r.fired(0) {
-                    seps[nsep] = y[0];
-                    nsep += 1;
-                }
-                if r.fired(2) {
-                    steers[ns] = y[2];
-                    ns += 1;
-                }
-            }
-            // SPEC §6.1: two systems giving the same output are averaged,
-            // angles on the circle.
-            o.steer = match ns {
-                0 => None,
-                1 => Some(steers[0]),
-                _ => Some(circular_mean(steers[0], steers[1])),
-            };
-            o.separation = (nsep > 0).then(|| seps[..nsep].iter().sum::<f64>() / nsep as f64);
+            let o = firing.outputs(&mut inputs, cell, kind);
             self.scratch.outs.push(o);
         }
+    }
 
+    /// The direction, separation and climb maps from the outputs in
+    /// `scratch.outs` (`SPEC §6.2`), the separation radii into the scratch.
+    fn build_maps(&mut self, pos: Cell, heights: &[f32; CELLS], w: &Window<'_>) -> Maps {
+        let cfg = &self.cfg;
         let mut result = Maps::default();
         let (mut dir, mut nd) = ([0.0; CELLS], 0);
         let (mut climb, mut nc) = ([0.0; CELLS], 0);
@@ -410,8 +380,103 @@ impl Agent {
             maps::scale(&mut climb, nc);
             result.climb = Some(climb);
         }
-        let (mix, prob) = self.probability(pos, target, opponent);
-        result.probability = prob;
-        (result, mix)
+        result
+    }
+}
+
+/// What one pass fires the systems with, the same for every obstacle.
+struct Firing<'a> {
+    net: &'a Network,
+    cfg: &'a AgentConfig,
+    pos: Cell,
+    h_agent: f32,
+    target_bearing: f64,
+    view: &'a PassInputs,
+    w: &'a Window<'a>,
+}
+
+impl Firing<'_> {
+    /// The fired systems' outputs for the obstacle at `cell` (`SPEC §4.2`,
+    /// `§6.1`): the inputs drawn in the systems' order, two systems'
+    /// outputs of one kind averaged (angles on the circle).
+    fn outputs(&self, inputs: &mut Inputs<'_>, cell: Cell, kind: ObstacleType) -> ObstacleOut {
+        let attrs = match kind {
+            ObstacleType::Type1 => self.cfg.obstacles.type1,
+            ObstacleType::Type2 => self.cfg.obstacles.type2,
+        };
+        let dist = self.pos.distance(cell);
+        let mut o = ObstacleOut {
+            cell,
+            steer: None,
+            separation: None,
+            climb: None,
+            delay: 0.0,
+        };
+        let (mut steers, mut seps) = ([0.0f64; 2], [0.0f64; 2]);
+        let (mut ns, mut nsep) = (0, 0);
+        if self.view.fire[0] {
+            let x = [
+                inputs.attribute(self.cfg.camouflage),
+                inputs.altitude(self.h_agent, self.w.height(cell)),
+                inputs.trafficability(self.view.percept.traffic),
+                inputs.direction(self.target_bearing),
+            ];
+            let mut y = [0.0; 3];
+            let r = self.net.system(1).evaluate(&x, &mut y);
+            if r.fired(0) {
+                o.climb = Some(y[0]);
+            }
+            if r.fired(1) {
+                o.delay = o.delay.max(y[1]);
+            }
+            if r.fired(2) {
+                steers[ns] = y[2];
+                ns += 1;
+            }
+        }
+        if self.view.fire[1] {
+            let x = [
+                inputs.attribute(self.cfg.armour),
+                dist,
+                inputs.attribute(attrs.penetrability),
+                inputs.attribute(attrs.lethality),
+            ];
+            let mut y = [0.0; 3];
+            let r = self.net.system(2).evaluate(&x, &mut y);
+            if r.fired(0) {
+                seps[nsep] = y[0];
+                nsep += 1;
+            }
+            if r.fired(1) {
+                o.delay = o.delay.max(y[1]);
+            }
+        }
+        if self.view.fire[2] {
+            let x = [
+                self.pos.bearing_to(cell),
+                dist,
+                inputs.clutter(self.view.percept.clutter),
+                inputs.direction(self.target_bearing),
+            ];
+            let mut y = [0.0; 3];
+            let r = self.net.system(3).evaluate(&x, &mut y);
+            if r.fired(0) {
+                seps[nsep] = y[0];
+                nsep += 1;
+            }
+            if r.fired(2) {
+                steers[ns] = y[2];
+                ns += 1;
+            }
+        }
+        // SPEC §6.1: two systems giving the same output are averaged,
+        // angles on the circle.
+        o.steer = match ns {
+            0 => None,
+            1 => Some(steers[0]),
+            _ => Some(circular_mean(steers[0], steers[1])),
+        };
+        o.separation = (nsep > 0).then(|| seps[..nsep].iter().sum::<f64>() / nsep as f64);
+        o
     }
 }
