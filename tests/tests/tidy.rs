@@ -188,8 +188,7 @@ const MAX_LINES: usize = 800;
 /// Whether `f` is test code: an integration test, a test helper crate, or
 /// a unit-test module file (`tests.rs`).
 fn is_test_code(f: &Path) -> bool {
-    f.starts_with("tests")
-        || f.components().any(|c| c.as_os_str() == "tests")
+    f.components().any(|c| c.as_os_str() == "tests")
         || f.file_name().is_some_and(|n| n == "tests.rs")
 }
 
