@@ -514,22 +514,44 @@ impl<'t> Referee<'t> {
         }
     }
 
-    /// Plays one tick (`SPEC §8`): observations from the committed state
-    /// for every agent not pausing, their proposals, validation, all moves
-    /// applied together, then capture, arrival, `stuck` and `max_ticks`.
+    /// Plays one tick (`SPEC §8`) in four phases: [`Referee::observe`]
+    /// builds the observations from the committed state for every agent
+    /// not pausing, [`Referee::collect`] gets their proposals,
+    /// [`Referee::apply`] validates them and applies every move together,
+    /// and [`Referee::judge`] decides capture, arrival, `stuck` and
+    /// `max_ticks`.
     pub fn step(&mut self, players: &mut impl Players) -> Result<Tick, RefereeError> {
         if let Some(o) = self.outcome {
             return Err(RefereeError::Over(o.name()));
         }
+        let mut round = self.observe();
+        // Every observation is built before any agent answers.
+        let answers = Referee::collect(players, &round)?;
+        let stuck = self.apply(answers, &mut round.parts);
+        self.tick += 1;
+        self.hash_state();
+        let outcome = self.judge(stuck);
+        self.outcome = outcome;
+        Ok(Tick {
+            tick: self.tick,
+            agents: round.parts,
+            outcome,
+        })
+    }
+
+    /// The observe phase: a pausing seat pays one tick of its pace; every
+    /// other seat gets an observation of the committed state (the same
+    /// state for all) and counts a decision.
+    fn observe(&mut self) -> Round {
         let obs_tick = self.tick;
         // Committed positions, so that every observation of the tick is
         // built from the same state.
         let positions: [Option<Cell>; MAX_AGENTS] = self.seats.map(|s| s.map(|s| s.tally.position));
-        let mut parts: [Option<AgentTick>; MAX_AGENTS] = [None; MAX_AGENTS];
-        let mut proposals: [Option<Result<Proposal, PlayerFault>>; MAX_AGENTS] =
-            [const { None }; MAX_AGENTS];
-        let mut asks: Vec<(AgentRole, Observation)> = Vec::with_capacity(MAX_AGENTS);
-        let mut asked: Vec<usize> = Vec::with_capacity(MAX_AGENTS);
+        let mut round = Round {
+            parts: [None; MAX_AGENTS],
+            asks: Vec::with_capacity(MAX_AGENTS),
+            asked: Vec::with_capacity(MAX_AGENTS),
+        };
         for i in 0..MAX_AGENTS {
             let Some(seat) = self.seats[i].as_mut() else {
                 continue;
@@ -537,7 +559,7 @@ impl<'t> Referee<'t> {
             let role = seat.tally.role;
             if seat.pause > 0 {
                 seat.pause -= 1;
-                parts[i] = Some(AgentTick {
+                round.parts[i] = Some(AgentTick {
                     role,
                     intel: None,
                     action: Action::Pause,
@@ -558,102 +580,125 @@ impl<'t> Referee<'t> {
                 opponent: intel,
             };
             seat.tally.decisions += 1;
-            parts[i] = Some(AgentTick {
+            round.parts[i] = Some(AgentTick {
                 role,
                 intel: Some(intel),
-                action: Action::Pause, // replaced below
+                action: Action::Pause, // replaced by the apply phase
                 position: seat.tally.position,
             });
-            asks.push((role, obs));
-            asked.push(i);
+            round.asks.push((role, obs));
+            round.asked.push(i);
         }
-        // Every observation is built before any agent answers.
-        if !asks.is_empty() {
-            let answers = players.decide_all(&asks);
-            for ((i, (role, _)), answer) in asked.iter().zip(&asks).zip(answers) {
-                if let Err(PlayerFault::Lost(why)) = &answer {
-                    return Err(RefereeError::Player {
-                        role: role.name(),
-                        fault: PlayerFault::Lost(why.clone()),
-                    });
-                }
-                proposals[*i] = Some(answer);
-            }
-        }
+        round
+    }
 
-        // Validate and apply every move together.
+    /// The collect phase: every deciding agent's answer, by seat. A lost
+    /// player ends the game here, before any move is applied.
+    fn collect(players: &mut impl Players, round: &Round) -> Result<Answers, RefereeError> {
+        let mut answers: Answers = [const { None }; MAX_AGENTS];
+        if round.asks.is_empty() {
+            return Ok(answers);
+        }
+        let got = players.decide_all(&round.asks);
+        for ((i, (role, _)), answer) in round.asked.iter().zip(&round.asks).zip(got) {
+            if let Err(PlayerFault::Lost(why)) = &answer {
+                return Err(RefereeError::Player {
+                    role: role.name(),
+                    fault: PlayerFault::Lost(why.clone()),
+                });
+            }
+            answers[*i] = Some(answer);
+        }
+        Ok(answers)
+    }
+
+    /// The apply phase: validates every answer and applies the accepted
+    /// moves together, filling in each seat's part of the tick. Returns
+    /// whether some agent had no move at all.
+    fn apply(&mut self, mut answers: Answers, parts: &mut [Option<AgentTick>; MAX_AGENTS]) -> bool {
         let mut stuck = false;
         for i in 0..MAX_AGENTS {
-            let (Some(seat), Some(answer)) = (self.seats[i].as_mut(), proposals[i].take()) else {
+            let (Some(seat), Some(answer)) = (self.seats[i].as_mut(), answers[i].take()) else {
                 continue;
             };
-            let t = &mut seat.tally;
-            let from = t.position;
-            let answer = answer.and_then(|p| {
-                if p.violations > obstacles_near(self.view, from) {
-                    Err(PlayerFault::Refused(Rejection::ImplausibleViolations))
-                } else {
-                    Ok(p)
-                }
-            });
-            let action = match answer {
-                Err(PlayerFault::Refused(reason)) => {
-                    t.rejected_moves += 1;
-                    tracing::debug!(role = t.role.name(), %from, ?reason, "answer refused");
-                    Action::Refused { reason }
-                }
-                Err(_) => {
-                    t.missed_deadlines += 1;
-                    Action::Missed
-                }
-                Ok(p) => match p.target {
-                    None => {
-                        stuck = true;
-                        Action::NoMove { kind: p.kind }
-                    }
-                    Some(target) => match validate(self.view, from, target) {
-                        Err(reason) => {
-                            t.rejected_moves += 1;
-                            tracing::debug!(role = t.role.name(), %from, %target, ?reason, "move rejected");
-                            Action::Rejected {
-                                kind: p.kind,
-                                target,
-                                reason,
-                            }
-                        }
-                        Ok(step) => {
-                            let cost = step_cost(self.view, target, p.delay_high);
-                            seat.pause = cost - 1;
-                            t.position = target;
-                            t.path_length += 1;
-                            t.euclidean_length += if from.x != target.x && from.y != target.y {
-                                std::f64::consts::SQRT_2
-                            } else {
-                                1.0
-                            };
-                            t.violations += p.violations;
-                            let reference = reference_count(self.view, t.radii, from, target);
-                            t.reference.add(reference);
-                            Action::Moved {
-                                kind: p.kind,
-                                step,
-                                violations: p.violations,
-                                reference,
-                                pause: cost - 1,
-                            }
-                        }
-                    },
-                },
-            };
+            let action = Referee::settle(self.view, seat, answer);
+            stuck |= matches!(action, Action::NoMove { .. });
             if let Some(part) = parts[i].as_mut() {
                 part.action = action;
-                part.position = t.position;
+                part.position = seat.tally.position;
             }
         }
-        self.tick += 1;
-        self.hash_state();
+        stuck
+    }
 
-        // Capture before arrival (`SPEC §8`).
+    /// One seat's answer, checked (`SPEC §6.6`, `§8`) and, when it stands,
+    /// applied to the seat: position, pace, lengths and violations.
+    fn settle(
+        view: TerrainView<'_>,
+        seat: &mut Seat,
+        answer: Result<Proposal, PlayerFault>,
+    ) -> Action {
+        let t = &mut seat.tally;
+        let from = t.position;
+        let answer = answer.and_then(|p| {
+            if p.violations > obstacles_near(view, from) {
+                Err(PlayerFault::Refused(Rejection::ImplausibleViolations))
+            } else {
+                Ok(p)
+            }
+        });
+        let p = match answer {
+            Err(PlayerFault::Refused(reason)) => {
+                t.rejected_moves += 1;
+                tracing::debug!(role = t.role.name(), %from, ?reason, "answer refused");
+                return Action::Refused { reason };
+            }
+            Err(_) => {
+                t.missed_deadlines += 1;
+                return Action::Missed;
+            }
+            Ok(p) => p,
+        };
+        let Some(target) = p.target else {
+            return Action::NoMove { kind: p.kind };
+        };
+        let step = match validate(view, from, target) {
+            Ok(step) => step,
+            Err(reason) => {
+                t.rejected_moves += 1;
+                tracing::debug!(role = t.role.name(), %from, %target, ?reason, "move rejected");
+                return Action::Rejected {
+                    kind: p.kind,
+                    target,
+                    reason,
+                };
+            }
+        };
+        let cost = step_cost(view, target, p.delay_high);
+        seat.pause = cost - 1;
+        t.position = target;
+        t.path_length += 1;
+        t.euclidean_length += if from.x != target.x && from.y != target.y {
+            std::f64::consts::SQRT_2
+        } else {
+            1.0
+        };
+        t.violations += p.violations;
+        let reference = reference_count(view, t.radii, from, target);
+        t.reference.add(reference);
+        Action::Moved {
+            kind: p.kind,
+            step,
+            violations: p.violations,
+            reference,
+            pause: cost - 1,
+        }
+    }
+
+    /// The judge phase, on the state after the tick's moves (`SPEC §8`):
+    /// capture before arrival, then `stuck` (single games only), then
+    /// `max_ticks`. Records the capture and each seat's arrival.
+    fn judge(&mut self, stuck: bool) -> Option<Outcome> {
         let mut outcome = None;
         if let (Some(e), Some(p)) = (
             self.position(AgentRole::Evader),
@@ -683,11 +728,20 @@ impl<'t> Referee<'t> {
         if outcome.is_none() && self.tick >= self.max_ticks {
             outcome = Some(Outcome::Timeout);
         }
-        self.outcome = outcome;
-        Ok(Tick {
-            tick: self.tick,
-            agents: parts,
-            outcome,
-        })
+        outcome
     }
+}
+
+/// The answers of one tick, by seat: `None` for a seat that did not decide.
+type Answers = [Option<Result<Proposal, PlayerFault>>; MAX_AGENTS];
+
+/// One tick's observe phase, for the phases after it.
+struct Round {
+    /// Each seat's part of the tick; the apply phase fills in the actions
+    /// of the seats that decide.
+    parts: [Option<AgentTick>; MAX_AGENTS],
+    /// The observations, in role order, for [`Players::decide_all`].
+    asks: Vec<(AgentRole, Observation)>,
+    /// The seat of each ask.
+    asked: Vec<usize>,
 }
