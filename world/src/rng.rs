@@ -2,12 +2,16 @@
 //! (game seed, role, purpose)).
 //!
 //! ChaCha8 is specified bit for bit, so a stream gives the same numbers on
-//! every machine. Conversions to floats are written here rather than taken
-//! from `rand`'s distributions so that a dependency upgrade can never change a
-//! game.
+//! every machine. The generator is `rand_chacha`'s behind `rand`'s traits
+//! (`SeedableRng` seeds it, `Rng` draws words). `rand` may change what its
+//! conversions give from one release line to the next, so of them only the
+//! 53-bit float of [`Stream::unit`] is used, which gives exactly peg's
+//! formula and is pinned to it by a test (an upgrade that changed it fails
+//! that test instead of changing games); ranges are drawn by peg's own
+//! code.
 
+use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_core::{Rng, SeedableRng};
 
 /// Who a stream belongs to. The discriminant is part of the stream id: never renumber.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,17 +63,28 @@ impl Stream {
         self.rng.next_u64()
     }
 
-    /// Uniform in `[0, 1)` with 53 random bits.
+    /// Uniform in `[0, 1)` with 53 random bits: the top 53 bits of one
+    /// word times `2^-53` (`rand`'s `StandardUniform` for `f64`, pinned by
+    /// `unit_is_the_top_53_bits_of_a_word`).
     pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        self.rng.random::<f64>()
     }
 
     /// Uniform in `[lo, hi)` (returns `lo` when the range is empty).
+    ///
+    /// Written here: `rand`'s `random_range` over floats builds its value
+    /// from 52 bits in `[1, 2)` and scales it differently, so it gives other
+    /// numbers than `lo + (hi - lo) * unit`, which every terrain and game
+    /// was drawn with.
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.unit()
     }
 
     /// Uniform integer in `0..n` (`n > 0`), without modulo bias (Lemire's method).
+    ///
+    /// Written here: `rand`'s `random_range` over integers uses Canon's
+    /// method, which draws a second word where this rejects and redraws,
+    /// so the two part on rare draws and the stream after them differs.
     pub fn below(&mut self, n: u64) -> u64 {
         assert!(n > 0, "below(0)");
         loop {
@@ -130,6 +145,18 @@ mod tests {
         let mut again = Stream::new(1, Role::World, Purpose::Heights);
         assert_eq!(again.next_u64(), first);
         assert!(s.unit() < 1.0);
+    }
+
+    #[test]
+    fn unit_is_the_top_53_bits_of_a_word() {
+        // `unit` is `rand`'s float conversion; it must stay this formula,
+        // which every terrain and game was drawn with.
+        let mut s = Stream::new(11, Role::World, Purpose::Heights);
+        let mut words = s.clone();
+        for _ in 0..10_000 {
+            let want = (words.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+            assert_eq!(s.unit().to_bits(), want.to_bits());
+        }
     }
 
     #[test]
