@@ -611,11 +611,7 @@ impl Agent {
         let target = match (self.cfg.role, obs.destination, obs.opponent) {
             (AgentRole::Pursuer, _, Intel::Sensed(e)) => e,
             (AgentRole::Pursuer, _, Intel::Octant { octant, .. }) => {
-                let a = octant_bearing(octant).to_radians();
-                Cell::new(
-                    pos.x + (OCTANT_AIM * a.cos()).round() as i32,
-                    pos.y + (OCTANT_AIM * a.sin()).round() as i32,
-                )
+                pos.offset(peg_world::geometry::heading(octant_bearing(octant)) * OCTANT_AIM)
             }
             (_, Some(d), _) => d,
             (_, None, _) => pos,
@@ -722,9 +718,9 @@ impl Agent {
     }
 }
 
-/// Mean of two angles on the circle, in degrees (`SPEC §6.1`).
+/// Mean of two angles on the circle, in degrees (`SPEC §6.1`): the
+/// bearing of the sum of their unit vectors.
 pub fn circular_mean(a: f64, b: f64) -> f64 {
-    let (sa, ca) = a.to_radians().sin_cos();
-    let (sb, cb) = b.to_radians().sin_cos();
-    peg_world::geometry::bearing(ca + cb, sa + sb)
+    use peg_world::geometry::{bearing_of, heading};
+    bearing_of(&(heading(a) + heading(b)))
 }

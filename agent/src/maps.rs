@@ -4,7 +4,9 @@
 
 use crate::fuzzy::systems;
 use crate::window::{PERCEPT_RADIUS, PERCEPT_SIDE};
+use nalgebra::Vector2;
 use peg_world::Cell;
+use peg_world::geometry::heading;
 use peg_world::terrain::height_class;
 
 /// Cells of a mental map.
@@ -34,27 +36,31 @@ pub fn index(dx: i32, dy: i32) -> Option<usize> {
 /// averages over obstacles).
 pub fn add_direction(acc: &mut Map, phi: f64) {
     let class = systems::ring_position(systems::direction_class(phi));
-    let (sin_phi, cos_phi) = phi.to_radians().sin_cos();
+    let steer = heading(phi);
     for (a, cell) in acc.iter_mut().zip(cell_bearings()) {
-        let Some((ring, cos_b, sin_b)) = *cell else {
+        let Some((ring, toward)) = *cell else {
             continue;
         };
-        // cos(b - phi) expanded, so that the cells' bearings are computed once.
+        // cos(b - phi) as the dot product of the two unit vectors, so that
+        // the cells' bearings are computed once.
         *a += if ring == class {
             1.0
         } else {
-            0.5 * (cos_b * cos_phi + sin_b * sin_phi).max(0.0)
+            0.5 * toward.dot(&steer).max(0.0)
         };
     }
 }
 
+/// A map cell's direction class (its ring position) and the unit vector of
+/// its bearing; `None` for the agent's own cell.
+type CellBearing = Option<(usize, Vector2<f64>)>;
+
 /// For every cell of the 9 x 9 but the agent's own: the ring position of
 /// its bearing's direction class (HW and HW1 are one heading, `SPEC §5.2`)
-/// and the bearing's cosine and sine. The same for every decision, so it is
+/// and the bearing's unit vector. The same for every decision, so it is
 /// computed once: it was half the time of a fuzzy decision.
-fn cell_bearings() -> &'static [Option<(usize, f64, f64)>; CELLS] {
-    static TABLE: std::sync::OnceLock<[Option<(usize, f64, f64)>; CELLS]> =
-        std::sync::OnceLock::new();
+fn cell_bearings() -> &'static [CellBearing; CELLS] {
+    static TABLE: std::sync::OnceLock<[CellBearing; CELLS]> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         std::array::from_fn(|i| {
             let (dx, dy) = offset(i);
@@ -62,11 +68,9 @@ fn cell_bearings() -> &'static [Option<(usize, f64, f64)>; CELLS] {
                 return None;
             }
             let b = peg_world::geometry::bearing(f64::from(dx), f64::from(dy));
-            let (sin_b, cos_b) = b.to_radians().sin_cos();
             Some((
                 systems::ring_position(systems::direction_class(b)),
-                cos_b,
-                sin_b,
+                heading(b),
             ))
         })
     })

@@ -276,11 +276,9 @@ pub fn picture(
     };
     let target_arrow: Option<Offset> = final_target.map(off).or(match d.intel {
         Some(Intel::Octant { octant, .. }) => {
-            let a = octant_bearing(octant).to_radians();
-            Some((
-                (30.0 * a.cos()).round() as i32,
-                (30.0 * a.sin()).round() as i32,
-            ))
+            let aim =
+                Cell::new(0, 0).offset(peg_world::geometry::heading(octant_bearing(octant)) * 30.0);
+            Some((aim.x, aim.y))
         }
         _ => None,
     });

@@ -1,5 +1,12 @@
 //! Cells, bearings, distances and the eight moves (`SPEC §1`).
+//!
+//! Directions are `nalgebra` vectors over `(x east, y north)`: [`heading`]
+//! turns a bearing into its unit vector and [`bearing_of`] a vector back
+//! into a bearing, so sums of directions (the circular mean, the fuzzy
+//! engine's circular centroid) and projections onto them (the direction
+//! map) are vector sums and dot products.
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 /// A cell of the grid. `x` grows east, `y` grows north (`SPEC §1`).
@@ -53,17 +60,31 @@ impl Cell {
         (self.x - o.x).abs().max((self.y - o.y).abs())
     }
 
+    /// The cell as a vector `(x, y)` (exact: coordinates are `i32`).
+    #[inline]
+    pub fn vector(self) -> Vector2<f64> {
+        Vector2::new(f64::from(self.x), f64::from(self.y))
+    }
+
+    /// The cell nearest to `self + v`: each coordinate of `v` rounded half
+    /// away from zero.
+    #[inline]
+    pub fn offset(self, v: Vector2<f64>) -> Cell {
+        Cell {
+            x: self.x + v.x.round() as i32,
+            y: self.y + v.y.round() as i32,
+        }
+    }
+
     /// Euclidean distance in cells (`SPEC §1`).
     pub fn distance(self, o: Cell) -> f64 {
-        let dx = f64::from(self.x - o.x);
-        let dy = f64::from(self.y - o.y);
-        (dx * dx + dy * dy).sqrt()
+        (o.vector() - self.vector()).norm()
     }
 
     /// Bearing from `self` to `o` in degrees, in `(-180, 180]`; 0 = east,
     /// 90 = north (`SPEC §1`). The bearing of a cell to itself is 0.
     pub fn bearing_to(self, o: Cell) -> f64 {
-        bearing(f64::from(o.x - self.x), f64::from(o.y - self.y))
+        bearing_of(&(o.vector() - self.vector()))
     }
 
     /// The move that takes `self` to the Moore neighbour `o`, if it is one.
@@ -73,9 +94,27 @@ impl Cell {
 }
 
 /// `atan2(dy, dx)` in degrees, folded into `(-180, 180]` (`SPEC §1`).
+///
+/// `atan2` of the raw components, not nalgebra's `UnitComplex::angle`,
+/// which normalises the vector first and can move the last bit of the
+/// angle: bearings decide direction classes and octants.
 pub fn bearing(dx: f64, dy: f64) -> f64 {
     let d = dy.atan2(dx).to_degrees();
     if d <= -180.0 { d + 360.0 } else { d }
+}
+
+/// The bearing of the direction `v`, as [`bearing`]; 0 for the zero vector.
+#[inline]
+pub fn bearing_of(v: &Vector2<f64>) -> f64 {
+    bearing(v.x, v.y)
+}
+
+/// The unit vector of the bearing `deg` (`SPEC §1`): `(cos, sin)`, east is
+/// `(1, 0)` and north `(0, 1)`.
+#[inline]
+pub fn heading(deg: f64) -> Vector2<f64> {
+    let (sin, cos) = deg.to_radians().sin_cos();
+    Vector2::new(cos, sin)
 }
 
 /// Wraps any angle in degrees into `(-180, 180]`.
@@ -167,6 +206,21 @@ mod tests {
             // Action i points at bearing 45 * i (wrapped).
             assert!((o.bearing_to(n) - wrap_degrees(45.0 * i as f64)).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn headings_and_bearings_invert_each_other() {
+        for i in 0..8 {
+            let b = wrap_degrees(45.0 * f64::from(i));
+            let v = heading(b);
+            assert!((v.norm() - 1.0).abs() < 1e-15);
+            assert!((bearing_of(&v) - b).abs() < 1e-12, "{b}");
+        }
+        assert_eq!(heading(0.0), Vector2::new(1.0, 0.0));
+        assert_eq!(bearing_of(&Vector2::zeros()), 0.0);
+        assert_eq!(bearing_of(&Vector2::new(-1.0, -0.0)), 180.0);
+        assert_eq!(Cell::new(5, 5).offset(heading(90.0) * 3.0), Cell::new(5, 8));
+        assert_eq!(Cell::new(0, 0).distance(Cell::new(3, -4)), 5.0);
     }
 
     #[test]

@@ -17,6 +17,8 @@
 use super::defuzz::{fuzzylite_defuzz, matlab_defuzz};
 use super::fis::{AggMethod, AndMethod, Connective, Defuzz, Fis, FisError, ImpMethod, OrMethod};
 use super::mf::Mf;
+use nalgebra::Vector2;
+use peg_world::geometry::{bearing_of, heading};
 use std::cell::RefCell;
 
 /// Where the output sets are sampled for defuzzification (SPEC §5.1).
@@ -141,8 +143,8 @@ struct OutPre {
     hi: f64,
     circular: bool,
     x: Vec<f64>,
-    cos: Vec<f64>,
-    sin: Vec<f64>,
+    /// On a circular output, the unit vector of each sample's angle.
+    dirs: Vec<Vector2<f64>>,
     /// `mu[t * n + s]`.
     mu: Vec<f64>,
     /// Per term: samples `[first, end)` where it is non-zero.
@@ -255,13 +257,10 @@ impl Evaluator {
                     .collect()
             };
             let circular = opts.circular.contains(&o);
-            let (cos, sin) = if circular {
-                (
-                    x.iter().map(|d| d.to_radians().cos()).collect(),
-                    x.iter().map(|d| d.to_radians().sin()).collect(),
-                )
+            let dirs = if circular {
+                x.iter().map(|&d| heading(d)).collect()
             } else {
-                (Vec::new(), Vec::new())
+                Vec::new()
             };
             // On a circular output whose range is a full turn, MATLAB's last
             // end point is the first one again: it gets no weight.
@@ -293,8 +292,7 @@ impl Evaluator {
                 hi,
                 circular,
                 x,
-                cos,
-                sin,
+                dirs,
                 mu,
                 support,
                 off,
@@ -652,18 +650,17 @@ impl Evaluator {
     fn defuzz(&self, out: &OutPre, range: (usize, usize), y: impl Fn(usize) -> f64) -> Option<f64> {
         let (s0, s1) = range;
         if out.circular {
-            let (mut sy, mut c, mut s) = (0.0, 0.0, 0.0);
+            // The membership-weighted sum of the samples' unit vectors.
+            let (mut sy, mut sum) = (0.0, Vector2::zeros());
             for i in s0..s1 {
                 let v = y(i);
                 sy += v;
-                c += v * out.cos[i];
-                s += v * out.sin[i];
+                sum += out.dirs[i] * v;
             }
             if sy == 0.0 {
                 return None;
             }
-            let d = s.atan2(c).to_degrees();
-            return Some(if d <= -180.0 { d + 360.0 } else { d });
+            return Some(bearing_of(&sum));
         }
         let x = &out.x;
         match self.fis.defuzz {
