@@ -5,6 +5,7 @@
 //! and the legends share.
 
 use crate::color::{Color, Ramp, mix, palette};
+use nalgebra::Vector3;
 use peg_world::{Region, TerrainView};
 
 /// A `w x h` raster of texels over a terrain; texel `(tx, ty)` covers cells
@@ -172,7 +173,7 @@ impl Raster {
 #[derive(Debug, Clone, Copy)]
 pub struct Light {
     /// Unit vector toward the light (x east, y north, z up).
-    pub dir: [f32; 3],
+    pub dir: Vector3<f32>,
     /// Shade floor and ceiling.
     pub min: f32,
     pub max: f32,
@@ -183,19 +184,20 @@ pub struct Light {
 impl Light {
     /// The cartographic convention: light from the north-west, 45° above the horizon.
     pub const NORTH_WEST: Light = Light {
-        dir: [-0.5, 0.5, std::f32::consts::FRAC_1_SQRT_2],
+        dir: Vector3::new(-0.5, 0.5, std::f32::consts::FRAC_1_SQRT_2),
         min: 0.55,
         max: 1.2,
         strength: 0.6,
     };
 
-    /// Brightness factor of a surface with slopes `(dz/dx, dz/dy)`: 1.0 when flat.
+    /// Brightness factor of a surface with slopes `(dz/dx, dz/dy)`: 1.0 when
+    /// flat. Lambert's cosine of the surface normal `(-sx, -sy, 1)` and the
+    /// light, relative to flat ground's.
     #[inline]
     pub fn shade(&self, sx: f32, sy: f32) -> f32 {
-        let [lx, ly, lz] = self.dir;
-        let norm = (sx * sx + sy * sy + 1.0).sqrt();
-        let dot = (-sx * lx - sy * ly + lz) / norm;
-        let rel = dot.max(0.0) / lz;
+        let normal = Vector3::new(-sx, -sy, 1.0);
+        let dot = normal.dot(&self.dir) / normal.norm();
+        let rel = dot.max(0.0) / self.dir.z;
         (1.0 + (rel - 1.0) * self.strength).clamp(self.min, self.max)
     }
 }

@@ -16,6 +16,7 @@ use crate::legend::{Item, Legend, Swatch, nice_ticks};
 use crate::map2d::marker_shape;
 use crate::raster::{Light, Raster, obstacle_mix, region_of, region_paint};
 use crate::symbol::{Shape, draw_symbol};
+use nalgebra::{Matrix2, Vector2, Vector3};
 use peg_world::{Region, TerrainView};
 
 /// Options of the 3D view.
@@ -62,13 +63,15 @@ impl Default for View3dOptions {
 }
 
 /// An orthographic camera: world `(x east, y north, z up)` in cell units to
-/// screen pixels and a depth (larger = farther).
+/// screen pixels and a depth (larger = farther), in two steps: the azimuth
+/// turns the ground `(x, y)` into (screen right, forward), then the
+/// elevation takes (forward, z) to (screen up, depth).
 #[derive(Debug, Clone, Copy)]
 pub struct Camera {
-    r: (f32, f32),
-    f: (f32, f32),
-    sin_e: f32,
-    cos_e: f32,
+    /// Rows: screen right and the horizontal viewing direction, over `(x, y)`.
+    azimuth: Matrix2<f32>,
+    /// Rows: screen up and depth, over (forward, z).
+    elevation: Matrix2<f32>,
     scale: f32,
     ox: f32,
     oy: f32,
@@ -79,42 +82,52 @@ impl Camera {
         let a = azimuth_deg.to_radians();
         let e = elevation_deg.clamp(5.0, 85.0).to_radians();
         let (sa, ca) = a.sin_cos();
+        let (se, ce) = (e.sin(), e.cos());
         Camera {
-            r: (ca, sa),
-            f: (-sa, ca),
-            sin_e: e.sin(),
-            cos_e: e.cos(),
+            azimuth: Matrix2::new(ca, sa, -sa, ca),
+            elevation: Matrix2::new(se, ce, ce, -se),
             scale: 1.0,
             ox: 0.0,
             oy: 0.0,
         }
     }
 
+    /// The horizontal viewing direction (into the screen), a unit vector.
+    #[inline]
+    fn forward(&self) -> Vector2<f32> {
+        self.azimuth.row(1).transpose()
+    }
+
+    /// Unscaled screen up per unit of world `z`: the cosine of the elevation.
+    #[inline]
+    fn up_per_z(&self) -> f32 {
+        self.elevation[(0, 1)]
+    }
+
+    /// Unscaled view coordinates (screen right, screen up, depth).
+    #[inline]
+    fn view(&self, p: Vector3<f32>) -> Vector3<f32> {
+        let ground = self.azimuth * p.xy();
+        let tilt = self.elevation * Vector2::new(ground.y, p.z);
+        Vector3::new(ground.x, tilt.x, tilt.y)
+    }
+
     /// Unscaled screen `(u right, v up)`.
     #[inline]
-    fn uv(&self, x: f32, y: f32, z: f32) -> (f32, f32) {
-        let fwd = x * self.f.0 + y * self.f.1;
-        (
-            x * self.r.0 + y * self.r.1,
-            fwd * self.sin_e + z * self.cos_e,
-        )
+    fn uv(&self, p: Vector3<f32>) -> Vector2<f32> {
+        self.view(p).xy()
     }
 
-    /// Screen pixel `(sx, sy)` and depth of a world point.
+    /// Screen pixel `(x, y)` and depth `z` of a world point.
     #[inline]
-    pub fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, f32) {
-        let (u, v) = self.uv(x, y, z);
-        let fwd = x * self.f.0 + y * self.f.1;
-        (
-            self.ox + u * self.scale,
-            self.oy - v * self.scale,
-            fwd * self.cos_e - z * self.sin_e,
-        )
+    pub fn project(&self, p: Vector3<f32>) -> Vector3<f32> {
+        let v = self.view(p);
+        Vector3::new(self.ox + v.x * self.scale, self.oy - v.y * self.scale, v.z)
     }
 
-    /// Whether a vertical face with outward horizontal normal `(nx, ny)` faces the viewer.
-    fn faces_viewer(&self, nx: f32, ny: f32) -> bool {
-        nx * self.f.0 + ny * self.f.1 < 0.0
+    /// Whether a vertical face with outward horizontal normal `n` faces the viewer.
+    fn faces_viewer(&self, n: Vector2<f32>) -> bool {
+        n.dot(&self.forward()) < 0.0
     }
 }
 
@@ -139,10 +152,10 @@ impl ZBuf {
     fn triangle(
         &mut self,
         cv: &mut Canvas,
-        p: [(f32, f32, f32); 3],
+        p: [Vector3<f32>; 3],
         mut shade: impl FnMut(i32, i32, [f32; 3]) -> Color,
     ) {
-        let [(x0, y0, z0), (x1, y1, z1), (x2, y2, z2)] = p;
+        let [(x0, y0, z0), (x1, y1, z1), (x2, y2, z2)] = p.map(|v| (v.x, v.y, v.z));
         let area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0);
         if area.abs() < 1e-9 {
             return;
@@ -194,7 +207,7 @@ fn drape(raster: &Raster, z_per_texel: f32) -> Drape {
     let adaptive = raster.adaptive_z_scale(0.7);
     let z = z_per_texel.max(adaptive * 0.6);
     let light = Light {
-        dir: [-0.55, 0.45, 0.704],
+        dir: Vector3::new(-0.55, 0.45, 0.704),
         min: 0.45,
         max: 1.25,
         strength: 0.9,
@@ -289,14 +302,14 @@ pub fn render(view: TerrainView<'_>, markers: &[Marker], opts: &View3dOptions) -
     };
     let (xe, ye) = (gw as f32, gh as f32);
     for (x, y) in [(0.0, 0.0), (xe, 0.0), (0.0, ye), (xe, ye)] {
-        let (u, v) = cam.uv(x, y, base_z);
-        grow(u, v);
+        let s = cam.uv(Vector3::new(x, y, base_z));
+        grow(s.x, s.y);
     }
     for &ty in &vy {
         for &tx in &vx {
             let z = hz(tx, ty);
-            let (u, v) = cam.uv(world_x(tx), world_y(ty), z);
-            grow(u, v);
+            let s = cam.uv(Vector3::new(world_x(tx), world_y(ty), z));
+            grow(s.x, s.y);
         }
     }
     let sc = ((sx1 - sx0) / (umax - umin).max(1e-3)).min((sy1 - sy0) / (vmax - vmin).max(1e-3));
@@ -347,11 +360,11 @@ pub fn render(view: TerrainView<'_>, markers: &[Marker], opts: &View3dOptions) -
     };
 
     // Surface.
-    let proj: Vec<Vec<(f32, f32, f32)>> = vy
+    let proj: Vec<Vec<Vector3<f32>>> = vy
         .iter()
         .map(|&ty| {
             vx.iter()
-                .map(|&tx| cam.project(world_x(tx), world_y(ty), hz(tx, ty)))
+                .map(|&tx| cam.project(Vector3::new(world_x(tx), world_y(ty), hz(tx, ty))))
                 .collect()
         })
         .collect();
@@ -381,34 +394,36 @@ pub fn render(view: TerrainView<'_>, markers: &[Marker], opts: &View3dOptions) -
 
     // Walls facing the viewer: earth-coloured cross-sections.
     let earth = rgb(128, 98, 72);
-    let walls: [(f32, f32, bool, u32); 4] = [
-        (0.0, -1.0, true, 0),
-        (0.0, 1.0, true, raster.h - 1),
-        (-1.0, 0.0, false, 0),
-        (1.0, 0.0, false, raster.w - 1),
+    let walls: [(Vector2<f32>, bool, u32); 4] = [
+        (Vector2::new(0.0, -1.0), true, 0),
+        (Vector2::new(0.0, 1.0), true, raster.h - 1),
+        (Vector2::new(-1.0, 0.0), false, 0),
+        (Vector2::new(1.0, 0.0), false, raster.w - 1),
     ];
-    for (nx, ny, along_x, fixed) in walls {
-        if !cam.faces_viewer(nx, ny) {
+    for (normal, along_x, fixed) in walls {
+        if !cam.faces_viewer(normal) {
             continue;
         }
         let f = if along_x { 0.82 } else { 0.64 };
         let wall_color = scale(earth, f);
-        let pts: Vec<(f32, f32, f32)> = if along_x {
+        let pts: Vec<Vector3<f32>> = if along_x {
             vx.iter()
-                .map(|&tx| (world_x(tx), world_y(fixed), hz(tx, fixed)))
+                .map(|&tx| Vector3::new(world_x(tx), world_y(fixed), hz(tx, fixed)))
                 .collect()
         } else {
             vy.iter()
-                .map(|&ty| (world_x(fixed), world_y(ty), hz(fixed, ty)))
+                .map(|&ty| Vector3::new(world_x(fixed), world_y(ty), hz(fixed, ty)))
                 .collect()
         };
+        // The same point on the block's base.
+        let base = |p: Vector3<f32>| Vector3::new(p.x, p.y, base_z);
         for s in pts.windows(2) {
             let (a, b) = (s[0], s[1]);
-            let at = cam.project(a.0, a.1, a.2);
-            let bt = cam.project(b.0, b.1, b.2);
-            let ab = cam.project(a.0, a.1, base_z);
-            let bb = cam.project(b.0, b.1, base_z);
-            let zr = (a.2.max(b.2) - base_z).max(1e-3);
+            let at = cam.project(a);
+            let bt = cam.project(b);
+            let ab = cam.project(base(a));
+            let bb = cam.project(base(b));
+            let zr = (a.z.max(b.z) - base_z).max(1e-3);
             let shade_wall = |b_: [f32; 3], za: f32, zb_: f32, zc: f32| {
                 // Faint strata every 0.1 height units.
                 let z = b_[0] * za + b_[1] * zb_ + b_[2] * zc;
@@ -420,30 +435,24 @@ pub fn render(view: TerrainView<'_>, markers: &[Marker], opts: &View3dOptions) -
                 }
             };
             zb.triangle(&mut cv, [at, bt, bb], |_, _, bc| {
-                shade_wall(bc, a.2, b.2, base_z)
+                shade_wall(bc, a.z, b.z, base_z)
             });
             zb.triangle(&mut cv, [at, bb, ab], |_, _, bc| {
-                shade_wall(bc, a.2, base_z, base_z)
+                shade_wall(bc, a.z, base_z, base_z)
             });
         }
         // Crisp edges: the top profile and the base line.
         for s in pts.windows(2) {
-            let (a, b) = (
-                cam.project(s[0].0, s[0].1, s[0].2),
-                cam.project(s[1].0, s[1].1, s[1].2),
-            );
+            let (a, b) = (cam.project(s[0]), cam.project(s[1]));
             cv.line(
-                a.0 as i32,
-                a.1 as i32,
-                b.0 as i32,
-                b.1 as i32,
+                a.x as i32,
+                a.y as i32,
+                b.x as i32,
+                b.y as i32,
                 scale(earth, 0.45),
             );
-            let (a, b) = (
-                cam.project(s[0].0, s[0].1, base_z),
-                cam.project(s[1].0, s[1].1, base_z),
-            );
-            cv.line(a.0 as i32, a.1 as i32, b.0 as i32, b.1 as i32, FRAME);
+            let (a, b) = (cam.project(base(s[0])), cam.project(base(s[1])));
+            cv.line(a.x as i32, a.y as i32, b.x as i32, b.y as i32, FRAME);
         }
     }
     // Vertical corner edges in front.
@@ -456,10 +465,10 @@ pub fn render(view: TerrainView<'_>, markers: &[Marker], opts: &View3dOptions) -
         let (x, y) = (world_x(cx), world_y(cy));
         let nx = if cx == 0 { -1.0 } else { 1.0 };
         let ny = if cy == 0 { -1.0 } else { 1.0 };
-        if cam.faces_viewer(nx, 0.0) && cam.faces_viewer(0.0, ny) {
-            let a = cam.project(x, y, hz(cx, cy));
-            let b = cam.project(x, y, base_z);
-            cv.line(a.0 as i32, a.1 as i32, b.0 as i32, b.1 as i32, FRAME);
+        if cam.faces_viewer(Vector2::new(nx, 0.0)) && cam.faces_viewer(Vector2::new(0.0, ny)) {
+            let a = cam.project(Vector3::new(x, y, hz(cx, cy)));
+            let b = cam.project(Vector3::new(x, y, base_z));
+            cv.line(a.x as i32, a.y as i32, b.x as i32, b.y as i32, FRAME);
         }
     }
 
@@ -512,13 +521,13 @@ fn compass_name(az: f32) -> &'static str {
 
 fn draw_axes_3d(cv: &mut Canvas, cam: &Camera, gw: u32, gh: u32, base_z: f32) {
     // The front edges: y = 0 (or y = H) carries the x ticks, x = 0 (or x = W) the y ticks.
-    let y_edge = if cam.faces_viewer(0.0, -1.0) {
+    let y_edge = if cam.faces_viewer(Vector2::new(0.0, -1.0)) {
         0.0
     } else {
         gh as f32
     };
     let y_dir = if y_edge == 0.0 { -1.0 } else { 1.0 };
-    let x_edge = if cam.faces_viewer(-1.0, 0.0) {
+    let x_edge = if cam.faces_viewer(Vector2::new(-1.0, 0.0)) {
         0.0
     } else {
         gw as f32
@@ -526,18 +535,17 @@ fn draw_axes_3d(cv: &mut Canvas, cam: &Camera, gw: u32, gh: u32, base_z: f32) {
     let x_dir = if x_edge == 0.0 { -1.0 } else { 1.0 };
     // Screen direction of a world step (dx, dy) on the base plane, unit length.
     let screen_dir = |dx: f32, dy: f32| {
-        let a = cam.project(0.0, 0.0, base_z);
-        let b = cam.project(dx, dy, base_z);
-        let (ux, uy) = (b.0 - a.0, b.1 - a.1);
-        let n = (ux * ux + uy * uy).sqrt().max(1e-6);
-        (ux / n, uy / n)
+        let a = cam.project(Vector3::new(0.0, 0.0, base_z));
+        let b = cam.project(Vector3::new(dx, dy, base_z));
+        let u = (b - a).xy();
+        u / u.norm().max(1e-6)
     };
-    let tick = |cv: &mut Canvas, x: f32, y: f32, d: (f32, f32), label: &str| {
-        let a = cam.project(x, y, base_z);
-        cv.thick_line(a.0, a.1, a.0 + d.0 * 7.0, a.1 + d.1 * 7.0, 1.0, INK);
+    let tick = |cv: &mut Canvas, x: f32, y: f32, d: Vector2<f32>, label: &str| {
+        let a = cam.project(Vector3::new(x, y, base_z));
+        cv.thick_line(a.x, a.y, a.x + d.x * 7.0, a.y + d.y * 7.0, 1.0, INK);
         let tw = text_width(label, 1) as f32;
-        let off = 12.0 + 0.5 * tw * d.0.abs() + 0.5 * GLYPH as f32 * d.1.abs();
-        let (cx, cy) = (a.0 + d.0 * off, a.1 + d.1 * off);
+        let off = 12.0 + 0.5 * tw * d.x.abs() + 0.5 * GLYPH as f32 * d.y.abs();
+        let (cx, cy) = (a.x + d.x * off, a.y + d.y * off);
         cv.text(
             (cx - tw / 2.0).round() as i32,
             (cy - GLYPH as f32 / 2.0).round() as i32,
@@ -554,9 +562,9 @@ fn draw_axes_3d(cv: &mut Canvas, cam: &Camera, gw: u32, gh: u32, base_z: f32) {
     for t in nice_ticks(gh, 7) {
         tick(cv, x_edge, t as f32 + 0.5, dy_out, &t.to_string());
     }
-    let title = |cv: &mut Canvas, x: f32, y: f32, d: (f32, f32), label: &str| {
-        let a = cam.project(x, y, base_z);
-        let (cx, cy) = (a.0 + d.0 * 58.0, a.1 + d.1 * 58.0);
+    let title = |cv: &mut Canvas, x: f32, y: f32, d: Vector2<f32>, label: &str| {
+        let a = cam.project(Vector3::new(x, y, base_z));
+        let (cx, cy) = (a.x + d.x * 58.0, a.y + d.y * 58.0);
         cv.text_centered(cx as i32, cy as i32 - GLYPH / 2, label, 1, INK);
     };
     title(cv, gw as f32 / 2.0, y_edge, dx_out, "x (east)");
@@ -581,14 +589,15 @@ fn draw_pins(
         let tx = (m.cell.x.max(0) as u32 / raster.k).min(raster.w - 1);
         let ty = (m.cell.y.max(0) as u32 / raster.k).min(raster.h - 1);
         let z = raster.height[raster.index(tx, ty)] * zscale;
-        let (bx, by, _) = cam.project(x, y, z);
-        let world_per_px = 1.0 / (cam.scale * cam.cos_e);
+        let foot = cam.project(Vector3::new(x, y, z));
+        let (bx, by) = (foot.x, foot.y);
+        let world_per_px = 1.0 / (cam.scale * cam.up_per_z());
         let steps = pin_px as i32;
         for s in 0..=steps {
             let zz = z + s as f32 * world_per_px;
-            let (px, py, d) = cam.project(x, y, zz);
-            let (ix, iy) = (px as i32, py as i32);
-            let visible = d <= zb.depth(ix, iy) + side * 0.01;
+            let p = cam.project(Vector3::new(x, y, zz));
+            let (ix, iy) = (p.x as i32, p.y as i32);
+            let visible = p.z <= zb.depth(ix, iy) + side * 0.01;
             if visible || s % 4 < 2 {
                 cv.put(ix, iy, INK);
                 cv.put(ix + 1, iy, INK);
@@ -627,9 +636,9 @@ fn draw_pins(
 
 /// A small north arrow showing where north points in the view.
 fn draw_compass(cv: &mut Canvas, cam: &Camera, cx: i32, cy: i32) {
-    let (u, v) = cam.uv(0.0, 1.0, 0.0);
-    let n = (u * u + v * v).sqrt().max(1e-6);
-    let (dx, dy) = (u / n * 22.0, -v / n * 22.0);
+    let north = cam.uv(Vector3::new(0.0, 1.0, 0.0));
+    let n = north.norm().max(1e-6);
+    let (dx, dy) = (north.x / n * 22.0, -north.y / n * 22.0);
     let (cx, cy) = (cx as f32, cy as f32);
     cv.fill_circle(cx, cy, 27.0, color::mix(WHITE, PAPER, 0.5));
     cv.circle(cx, cy, 27.0, 1.0, FRAME);
