@@ -12,6 +12,7 @@
 //! nothing of peg's types, so the world binary can use it too.
 
 pub mod orphan;
+pub mod process;
 pub mod uds;
 
 pub use orphan::{Parent, stop_with_parent};
@@ -458,11 +459,37 @@ pub fn wait_for_sliced(
     spin: Duration,
     slice: Duration,
     mut ready: impl FnMut() -> bool,
-    mut give_up: impl FnMut() -> bool,
+    give_up: impl FnMut() -> bool,
 ) -> Result<Waited, IpcError> {
+    let wake = |_: &mut (), block: Option<Duration>| match block {
+        // Drain notifications first: they only wake us, the data is in `ready`.
+        None => match listener.try_wait(|_| {}) {
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(IpcError::iox("event wait", e)),
+        },
+        Some(t) => timed_wait(listener, t, |_| {}),
+    };
+    wait_on(&mut (), deadline, spin, slice, |_| ready(), give_up, wake)
+}
+
+/// The wait every peg wait is, over any source of wake-ups `on`: until
+/// `ready(on)`, the stop flag, `give_up()` or `deadline`. It first spins
+/// for up to `spin` (yielding the core between checks), then blocks in
+/// slices of at most `slice`: `wake(on, None)` takes the pending
+/// wake-ups before `ready` looks at the data, `wake(on, Some(t))` blocks
+/// for up to `t`.
+pub fn wait_on<S, E>(
+    on: &mut S,
+    deadline: Instant,
+    spin: Duration,
+    slice: Duration,
+    mut ready: impl FnMut(&mut S) -> bool,
+    mut give_up: impl FnMut() -> bool,
+    mut wake: impl FnMut(&mut S, Option<Duration>) -> Result<(), E>,
+) -> Result<Waited, E> {
     let spin_until = Instant::now() + spin;
     loop {
-        if ready() {
+        if ready(on) {
             return Ok(Waited::Ready);
         }
         let now = Instant::now();
@@ -472,12 +499,8 @@ pub fn wait_for_sliced(
         std::thread::yield_now();
     }
     loop {
-        // Drain notifications first: they only wake us, the data is in `ready`.
-        match listener.try_wait(|_| {}) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
-            Err(e) => return Err(IpcError::iox("event wait", e)),
-        }
-        if ready() {
+        wake(on, None)?;
+        if ready(on) {
             return Ok(Waited::Ready);
         }
         if stop_requested() || give_up() {
@@ -487,7 +510,7 @@ pub fn wait_for_sliced(
         if now >= deadline {
             return Ok(Waited::TimedOut);
         }
-        timed_wait(listener, (deadline - now).min(slice), |_| {})?;
+        wake(on, Some((deadline - now).min(slice)))?;
     }
 }
 

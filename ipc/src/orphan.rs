@@ -94,6 +94,21 @@ impl Domain {
         tracing::info!(game = %self.game(), "supervisor gone: removed the game's domain");
         true
     }
+
+    /// Removes the whole domain when no supervisor ever claimed it (it has
+    /// no owner lock) and no process of it is alive: what a child process
+    /// started by hand, outside any game, made. Returns whether it did.
+    pub fn remove_if_unclaimed(&self) -> bool {
+        if !self.root().exists() || self.root().join(LOCK_FILE).exists() {
+            return false;
+        }
+        if self.remove_stale_nodes() > 0 {
+            return false;
+        }
+        self.remove_all();
+        tracing::debug!(game = %self.game(), "no supervisor: removed the domain");
+        true
+    }
 }
 
 #[cfg(test)]

@@ -10,8 +10,8 @@
 
 use crate::{IpcError, WAIT_SLICE, stop_requested};
 use sha2::{Digest, Sha256};
-use std::io::{ErrorKind, Read, Write};
-use std::os::fd::AsRawFd;
+use std::io::{ErrorKind, Read};
+use std::os::fd::{AsRawFd, RawFd};
 use std::os::unix::fs::DirBuilderExt;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
@@ -59,7 +59,8 @@ pub enum FrameError {
 
 /// One game's socket folder: `<base>/peg-uds-<h>-<pid>/` (mode 0700), where
 /// `<h>` is the first 16 hex digits of SHA-256(game id) and `<pid>` the
-/// supervisor's. Dropping it removes the folder and everything in it.
+/// supervisor's; it holds `owner.game`, the id. Dropping it removes the
+/// folder and everything in it.
 #[derive(Debug)]
 pub struct SocketDir {
     path: PathBuf,
@@ -88,7 +89,11 @@ impl SocketDir {
                     source,
                 },
             })?;
-        Ok(SocketDir { path })
+        let dir = SocketDir { path };
+        // The game's id, for `peg ctl` without `--game` (as in a domain).
+        let id = dir.path.join("owner.game");
+        std::fs::write(&id, game).map_err(|source| IpcError::Io { path: id, source })?;
+        Ok(dir)
     }
 
     pub fn path(&self) -> &Path {
@@ -164,6 +169,29 @@ fn poll_fd(fd: i32, events: libc::c_short, timeout: Duration) -> std::io::Result
     Ok(r > 0)
 }
 
+/// Waits until one of `fds` is readable (or closed) or `timeout` passes;
+/// with no `fds`, sleeps for `timeout`. A signal is a plain wake-up.
+pub fn poll_readable(fds: &[RawFd], timeout: Duration) -> std::io::Result<()> {
+    let mut ps: Vec<libc::pollfd> = fds
+        .iter()
+        .map(|&fd| libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        })
+        .collect();
+    let ms = timeout.as_micros().div_ceil(1000).min(i32::MAX as u128) as i32;
+    // SAFETY: `ps` holds `ps.len()` valid pollfds.
+    let r = unsafe { libc::poll(ps.as_mut_ptr(), ps.len() as libc::nfds_t, ms) };
+    if r < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != ErrorKind::Interrupted {
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
 /// Accepts one connection on `listener` (non-blocking), waiting until
 /// `deadline`; `give_up` is asked after every slice (e.g. the child that
 /// should connect has exited). `None`: timed out or gave up.
@@ -194,6 +222,28 @@ pub fn accept(
             libc::POLLIN,
             (deadline - now).min(WAIT_SLICE),
         )?;
+    }
+}
+
+/// One `send(2)` with `MSG_NOSIGNAL`: a peer that closed its end is an
+/// `EPIPE` error, never a SIGPIPE (`peg` restores SIGPIPE's default
+/// action, which would kill it; not every std release of our
+/// rust-version sets the flag itself).
+fn send_nosignal(stream: &UnixStream, bytes: &[u8]) -> std::io::Result<usize> {
+    // SAFETY: `bytes` is valid for `bytes.len()` bytes; the descriptor is
+    // the stream's own, open while it lives.
+    let n = unsafe {
+        libc::send(
+            stream.as_raw_fd(),
+            bytes.as_ptr().cast(),
+            bytes.len(),
+            libc::MSG_NOSIGNAL,
+        )
+    };
+    if n < 0 {
+        Err(std::io::Error::last_os_error())
+    } else {
+        Ok(n as usize)
     }
 }
 
@@ -235,6 +285,11 @@ impl Framed {
         }
     }
 
+    /// The socket's descriptor, for [`poll_readable`].
+    pub fn fd(&self) -> RawFd {
+        self.stream.as_raw_fd()
+    }
+
     /// Sends one frame whose body `body` appends to the buffer it is given.
     pub fn send_with(
         &mut self,
@@ -269,7 +324,7 @@ impl Framed {
 
     fn write_all(&mut self, mut bytes: &[u8], deadline: Instant) -> Result<(), FrameError> {
         while !bytes.is_empty() {
-            match self.stream.write(bytes) {
+            match send_nosignal(&self.stream, bytes) {
                 Ok(0) => return Err(FrameError::Closed),
                 Ok(n) => bytes = &bytes[n..],
                 Err(e) if e.kind() == ErrorKind::WouldBlock => {

@@ -55,10 +55,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
-        .with_writer(std::io::stderr)
-        .init();
+    peg_ipc::process::init_logs();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => run_cmd::run(a),
@@ -77,7 +74,7 @@ fn main() -> ExitCode {
             // CONTRACT: exit 1 when the game failed (an agent lost for good,
             // an agent process that kept dying), 2 on bad input (files,
             // flags, scenario) — every other error that reaches here.
-            eprintln!("error: {}", message(&e));
+            eprintln!("error: {}", peg_ipc::process::message(e.as_ref()));
             let game_failed = e.chain().any(|c| {
                 use peg_supervisor::{GameError, PlayerFault, processes::ProcessError};
                 c.is::<PlayerFault>()
@@ -92,19 +89,4 @@ fn main() -> ExitCode {
             ExitCode::from(if game_failed { 1 } else { 2 })
         }
     }
-}
-
-/// The error and its causes, `: `-separated as `{:#}` prints them, leaving
-/// out each cause whose text the message already holds: many errors show
-/// their source in their own text, and would print it twice.
-fn message(e: &anyhow::Error) -> String {
-    let mut out = e.to_string();
-    for cause in e.chain().skip(1) {
-        let text = cause.to_string();
-        if !out.contains(&text) {
-            out.push_str(": ");
-            out.push_str(&text);
-        }
-    }
-    out
 }

@@ -44,30 +44,16 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
-        .with_writer(std::io::stderr)
-        .init();
-    let args = Args::parse();
     // SIGINT/SIGTERM, and the supervisor's death, stop the world at its
     // next wait slice; it then leaves cleanly.
-    peg_ipc::install_stop_signals();
-    let parent = peg_ipc::stop_with_parent();
+    let parent = peg_ipc::process::start_child();
+    let args = Args::parse();
     let ran = run(&args);
-    // Every node and port is dropped by now. A supervisor that died
-    // (SIGKILL) left the game's domain: the last process out removes it.
-    if parent.gone()
-        && let Ok(domain) = Domain::new(&args.game)
-    {
-        domain.remove_if_abandoned();
-    }
-    match ran {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("peg-world: error: {e:#}");
-            ExitCode::from(2)
-        }
-    }
+    // Every node and port is dropped by now.
+    let ran = ran
+        .as_ref()
+        .map_err(|e| e.as_ref() as &(dyn std::error::Error + 'static));
+    peg_ipc::process::exit_child("peg-world", Some(&args.game), parent, ran.copied())
 }
 
 fn run(args: &Args) -> Result<()> {
