@@ -7,26 +7,24 @@
 //! hello, and then answers each observation of its own `obs/<role>`
 //! service with a move on `move/<role>`, timing its own decision.
 //!
-//! The services it opens: `terrain` (subscriber), `obs/<role>`
-//! (subscriber), `move/<role>` (publisher) and the wake-up events. None of
-//! them carries the opponent's position beyond the intel the referee puts
-//! in this agent's observation.
+//! The services it opens (`shm_link.rs`): `terrain` (subscriber),
+//! `obs/<role>` (subscriber), `move/<role>` (publisher), the value
+//! services of its role and the wake-up events. None of them carries the
+//! opponent's position beyond the intel the referee puts in this agent's
+//! observation.
 //!
 //! With `--transport uds --socket PATH` the same turns go over a Unix
 //! socket instead (`uds.rs`): the supervisor sends the terrain as bytes.
-//! Both transports share the agent's set-up ([`build`]) and the
-//! per-observation step ([`step`]).
+//! Each transport attaches its own way and then implements [`Link`]; the
+//! agent's set-up ([`build`]), its life once attached ([`serve`]: hello,
+//! resume or start values, one answer per request) and the
+//! per-observation step ([`step`]) are the same over both.
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use iceoryx2::prelude::*;
 use peg_agent::{AgentConfig, Network, Player, Policy, Window};
-use peg_ipc::{Domain, IpcError, Waited, wait_for};
 use peg_learner::{Rates, values};
-use peg_protocol::shm::{
-    self, MoveMsg, ObsMsg, TerrainHeader, move_kind, obs_kind, services, supervisor_event,
-    world_event,
-};
+use peg_protocol::shm::{self, MoveMsg, ObsMsg, TerrainHeader, move_kind, obs_kind};
 use peg_protocol::wire;
 use peg_world::scenario::{AgentRole, Origin};
 use peg_world::{Cell, Scenario, TerrainView};
@@ -34,6 +32,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+mod shm_link;
 mod uds;
 
 /// `--transport`: how the agent talks to the supervisor.
@@ -98,8 +97,8 @@ struct Args {
     /// With --transport uds: the supervisor's socket to connect to.
     #[arg(long, value_name = "PATH", required_if_eq("transport", "uds"))]
     socket: Option<PathBuf>,
-    /// Test hook (--transport uds): at the first decision on tick N or
-    /// later, answer with a frame that does not decode instead of the move.
+    /// Test hook: at the first decision on tick N or later, answer with a
+    /// message that cannot be read instead of the move.
     #[arg(long, value_name = "N", hide = true)]
     garbage_at_tick: Option<u32>,
     /// How to decide: fuzzy (the thesis agent), greedy or dstar
@@ -118,255 +117,133 @@ fn parse_role(s: &str) -> Result<AgentRole, String> {
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
-        .with_writer(std::io::stderr)
-        .init();
-    let args = Args::parse();
     // SIGINT/SIGTERM, and the supervisor's death, stop the agent at its
     // next wait; it then leaves cleanly.
-    peg_ipc::install_stop_signals();
-    let parent = peg_ipc::stop_with_parent();
+    let parent = peg_ipc::process::start_child();
+    let args = Args::parse();
     let ran = match args.transport {
-        Transport::Iceoryx2 => run(&args),
+        Transport::Iceoryx2 => shm_link::run(&args),
         Transport::Uds => uds::run(&args),
     };
-    // Every node and port is dropped by now. A supervisor that died
-    // (SIGKILL) left the game's domain: the last process out removes it.
-    if parent.gone()
-        && args.transport == Transport::Iceoryx2
-        && let Ok(domain) = Domain::new(&args.game)
-    {
-        domain.remove_if_abandoned();
-    }
-    match ran {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("peg-agent ({}): error: {e:#}", args.role.name());
-            ExitCode::from(2)
-        }
-    }
+    // Every node and port is dropped by now.
+    let game = (args.transport == Transport::Iceoryx2).then_some(args.game.as_str());
+    let who = format!("peg-agent ({})", args.role.name());
+    let ran = ran
+        .as_ref()
+        .map_err(|e| e.as_ref() as &(dyn std::error::Error + 'static));
+    peg_ipc::process::exit_child(&who, game, parent, ran.copied())
 }
 
-fn iox(what: &str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError + '_ {
-    move |e| IpcError::iox(what, e)
+/// Value-file bytes the supervisor hands the agent after its hello.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bytes {
+    /// Learning modes: its start values.
+    Values,
+    /// A restart (`--resume`): the state to continue from.
+    Restore,
 }
 
-fn run(args: &Args) -> Result<()> {
-    let role = args.role.name();
-    let domain = Domain::new(&args.game)?;
-    let attach_deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+/// What one wait for the supervisor brought.
+enum Received<T> {
+    Got(T),
+    TimedOut,
+    /// A stop signal, or the supervisor went away.
+    Stopped,
+}
 
-    // Attach: subscribe, then ask the world to deliver the history until
-    // the sample is here. The attach time is the agent's own work: the
-    // node and ports, then from the sample's arrival to the view ready;
-    // not the wait for the world to build and publish its terrain.
-    let attach_started = Instant::now();
-    let node = domain.node(role)?;
-    let terrain = services::terrain(&node, &domain)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| iox("terrain subscriber")(&e))?;
-    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
-        .listener_builder()
-        .create()
-        .map_err(|e| iox("terrain listener")(&e))?;
-    let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| iox("world notifier")(&e))?;
-    let setup = attach_started.elapsed();
-    let mut arrived = Instant::now();
-    let mut sample = None;
-    while sample.is_none() {
-        world
-            .notify_with_custom_event_id(EventId::new(world_event::ATTACH))
-            .map_err(|e| iox("attach request")(&e))?;
-        let got = wait_for(
-            &terrain_ready,
-            (Instant::now() + Duration::from_millis(100)).min(attach_deadline),
-            Duration::ZERO,
-            || {
-                let t = Instant::now();
-                let here = terrain.has_samples().unwrap_or(false);
-                if here {
-                    arrived = t;
-                }
-                here
+/// What the agent's loop needs of its transport once the terrain is in
+/// hand (`shm.rs`: iceoryx2, `uds.rs`: a Unix socket).
+trait Link {
+    /// Sends the hello or an answer.
+    fn say(&mut self, m: &MoveMsg) -> Result<()>;
+    /// Sends an answer that does not decode (the `--garbage-at-tick` hook).
+    fn say_garbage(&mut self) -> Result<()>;
+    /// Sends the learned values (a value file's bytes).
+    fn send_learned(&mut self, bytes: &[u8]) -> Result<()>;
+    /// Waits until `deadline` for the bytes `what`.
+    fn receive_bytes(&mut self, what: Bytes, deadline: Instant) -> Result<Received<Vec<u8>>>;
+    /// Waits until `deadline` for the next request, keeping only the
+    /// newest: an older one was answered too late already.
+    fn next_obs(&mut self, deadline: Instant) -> Result<Received<ObsMsg>>;
+}
+
+/// The one wait for bytes after the hello (the start values or the state
+/// to resume from); `None` when the agent is told to stop.
+fn receive_once(link: &mut impl Link, what: Bytes, args: &Args) -> Result<Option<Vec<u8>>> {
+    let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+    match link.receive_bytes(what, deadline)? {
+        Received::Got(b) => Ok(Some(b)),
+        Received::Stopped => Ok(None),
+        Received::TimedOut => bail!(
+            "no {} from the supervisor within {} ms",
+            match what {
+                Bytes::Values => "start values",
+                Bytes::Restore => "state to resume from",
             },
-            || false,
-        )?;
-        match got {
-            Waited::Ready => {
-                sample = terrain.receive().map_err(|e| iox("terrain receive")(&e))?;
-            }
-            Waited::Stopped => return Ok(()),
-            Waited::TimedOut if Instant::now() >= attach_deadline => bail!(
-                "no terrain from the world of game `{}` within {} ms",
-                args.game,
-                args.attach_timeout_ms
-            ),
-            Waited::TimedOut => {}
-        }
+            args.attach_timeout_ms
+        ),
     }
-    let sample = sample.expect("loop ends with a sample");
-    let (view, mut agent, rates, attach) = attach_agent(
-        sample.user_header(),
-        sample.payload(),
-        args,
-        setup,
-        arrived,
-        "",
-    )?;
+}
 
-    let obs = services::obs(&node, &domain, role)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| iox("observation subscriber")(&e))?;
-    let obs_ready = services::event(&node, &domain, &shm::obs_service(role))?
-        .listener_builder()
-        .create()
-        .map_err(|e| iox("observation listener")(&e))?;
-    let moves = services::moves(&node, &domain, role)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| iox("move publisher")(&e))?;
-    let supervisor = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| iox("supervisor notifier")(&e))?;
-    // Learning modes: the start values come from the supervisor after the
-    // hello, the learned ones go back to it when the game is over.
-    let learn_ports = match rates {
-        Some(_) => Some((
-            services::values(&node, &domain, &shm::values_service(role))?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("values subscriber")(&e))?,
-            services::values(&node, &domain, &shm::learned_service(role))?
-                .publisher_builder()
-                .initial_max_slice_len(values::MAX_FILE_LEN)
-                .max_loaned_samples(1)
-                .create()
-                .map_err(|e| iox("learned publisher")(&e))?,
-        )),
-        None => None,
-    };
-    // A restart: the state to continue from comes after the hello.
-    let restore = if args.resume {
-        Some(
-            services::values(&node, &domain, &shm::restore_service(role))?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("restore subscriber")(&e))?,
-        )
-    } else {
-        None
-    };
-    let say = |m: MoveMsg| -> Result<()> {
-        moves.send_copy(m).map_err(|e| iox("move send")(&e))?;
-        supervisor
-            .notify_with_custom_event_id(EventId::new(supervisor_event::AGENT))
-            .map_err(|e| iox("supervisor notify")(&e))?;
-        Ok(())
-    };
+/// The agent's life once attached, over either transport: the hello, the
+/// state to resume from or the start values, then one answer per request
+/// until STOP.
+fn serve(
+    link: &mut impl Link,
+    view: TerrainView<'_>,
+    mut agent: Player,
+    rates: Option<Rates>,
+    attach: Duration,
+    args: &Args,
+) -> Result<()> {
+    let role = args.role.name();
     if args.resume
         && let Some(file) = &args.die_before_hello
     {
         die_before_hello(file);
     }
-    say(hello(args, attach))?;
-
-    let spin = Duration::from_micros(args.spin_us);
+    link.say(&hello(args, attach))?;
     // The scenario identity the start values were saved under, echoed in
     // the learned values.
     let mut identity = String::new();
-    if let Some(restore) = &restore {
-        let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
-        match wait_for(
-            &obs_ready,
-            deadline,
-            spin,
-            || restore.has_samples().unwrap_or(false),
-            || false,
-        )? {
-            Waited::Ready => {}
-            Waited::Stopped => return Ok(()),
-            Waited::TimedOut => bail!(
-                "no state to resume from within {} ms",
-                args.attach_timeout_ms
-            ),
-        }
-        let sample = restore
-            .receive()
-            .map_err(|e| iox("restore receive")(&e))?
-            .context("the state to resume from vanished")?;
-        let (state, id) = peg_agent::AgentState::decode(sample.payload(), role, rates)?;
+    if args.resume {
+        let Some(bytes) = receive_once(link, Bytes::Restore, args)? else {
+            return Ok(());
+        };
+        let (state, id) = peg_agent::AgentState::decode(&bytes, role, rates)?;
         identity = id;
         agent.restore(state);
         tracing::info!(role, "resumed from the supervisor's state");
-    } else if let (Some(rates), Some((start, _))) = (rates, &learn_ports) {
-        let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
-        match wait_for(
-            &obs_ready,
-            deadline,
-            spin,
-            || start.has_samples().unwrap_or(false),
-            || false,
-        )? {
-            Waited::Ready => {}
-            Waited::Stopped => return Ok(()),
-            Waited::TimedOut => bail!(
-                "no start values from the supervisor within {} ms",
-                args.attach_timeout_ms
-            ),
-        }
-        let sample = start
-            .receive()
-            .map_err(|e| iox("values receive")(&e))?
-            .context("start values vanished")?;
-        identity = start_values(&mut agent, sample.payload(), args.role, rates)?;
+    } else if let Some(rates) = rates {
+        let Some(bytes) = receive_once(link, Bytes::Values, args)? else {
+            return Ok(());
+        };
+        identity = start_values(&mut agent, &bytes, args.role, rates)?;
     }
     let idle = Duration::from_secs(args.idle_timeout_s);
-    let mut pending = None;
+    let mut garbage_sent = false;
     loop {
-        match wait_for(
-            &obs_ready,
-            Instant::now() + idle,
-            spin,
-            || {
-                // Keep only the newest request: an older one was answered
-                // too late already.
-                while let Ok(Some(s)) = obs.receive() {
-                    pending = Some(*s);
-                }
-                pending.is_some()
-            },
-            || false,
-        )? {
-            Waited::Ready => {}
-            Waited::Stopped => return Ok(()),
-            Waited::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
-        }
-        let m = pending.take().expect("ready means a request");
+        let m = match link.next_obs(Instant::now() + idle)? {
+            Received::Got(m) => m,
+            Received::Stopped => return Ok(()),
+            Received::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
+        };
         match step(&mut agent, view, &m, args, &identity)? {
             Step::Stop => return Ok(()),
-            Step::Learned(bytes) => {
-                if let (Some((_, learned)), Some(bytes)) = (&learn_ports, bytes) {
-                    learned
-                        .loan_slice_uninit(bytes.len())
-                        .map_err(|e| iox("learned loan")(&e))?
-                        .write_from_slice(&bytes)
-                        .send()
-                        .map_err(|e| iox("learned send")(&e))?;
-                    supervisor
-                        .notify_with_custom_event_id(EventId::new(supervisor_event::AGENT))
-                        .map_err(|e| iox("supervisor notify")(&e))?;
-                    tracing::debug!(role, tick = m.tick, "learned values sent");
-                }
+            Step::Learned(Some(bytes)) => {
+                link.send_learned(&bytes)?;
+                tracing::debug!(role, tick = m.tick, "learned values sent");
+            }
+            Step::Learned(None) => {}
+            Step::Answer(_)
+                if !garbage_sent && args.garbage_at_tick.is_some_and(|t| m.tick >= t) =>
+            {
+                garbage_sent = true;
+                tracing::warn!(role, tick = m.tick, "test hook: a malformed answer");
+                link.say_garbage()?;
             }
             Step::Answer(msg) => {
-                say(msg)?;
+                link.say(&msg)?;
                 if crash_now(args, m.tick) && args.crash_after_answer {
                     tracing::warn!(role, tick = m.tick, "test hook: crashing after the answer");
                     std::process::exit(3);

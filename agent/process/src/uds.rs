@@ -2,19 +2,19 @@
 //! socket (`docs/processes.md`, "UDS transport"). The supervisor sends the
 //! terrain header and its bytes (the shared-memory layout, read into an
 //! aligned buffer and viewed with `shm::terrain_view`), then, in learning
-//! modes, the start values; then observations, each answered with a MOVE.
-//! Messages are `peg_protocol::uds` frames. Restarts (`--resume`) are not
-//! supported over this transport.
+//! modes, the start values, or after a restart (`--resume`) the state to
+//! continue from; then observations, each answered with a MOVE. Messages
+//! are `peg_protocol::uds` frames.
 
-use super::{Args, Step, attach_agent, hello, start_values, step};
+use super::{Args, Bytes, Link, Received, attach_agent, serve};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
-use peg_protocol::shm;
+use peg_protocol::shm::{self, MoveMsg, ObsMsg};
 use peg_protocol::uds::{self, TerrainBuf, ToAgent, ToSupervisor};
 use std::time::{Duration, Instant};
 
 pub fn run(args: &Args) -> Result<()> {
-    match serve(args) {
+    match serve_uds(args) {
         // The supervisor went away (its end of the socket closed) or asked
         // us to stop with a signal: nothing left to do.
         Err(e)
@@ -30,11 +30,83 @@ pub fn run(args: &Args) -> Result<()> {
     }
 }
 
-fn serve(args: &Args) -> Result<()> {
-    let role = args.role.name();
-    if args.resume {
-        bail!("--resume: restarts are not supported with --transport uds");
+/// The agent's end of the socket once attached.
+struct UdsLink {
+    link: Framed,
+    timeout: Duration,
+    spin: Duration,
+}
+
+impl UdsLink {
+    fn send(&mut self, m: &ToSupervisor) -> Result<()> {
+        let deadline = Instant::now() + self.timeout;
+        self.link
+            .send_with(deadline, |out| uds::encode_into(m, out))?;
+        Ok(())
     }
+
+    /// The next message, waiting until `deadline` (`None`: it passed).
+    fn recv(&mut self, deadline: Instant, spin: Duration) -> Result<Option<ToAgent>> {
+        match self.link.recv(deadline, spin)? {
+            Some(frame) => Ok(Some(uds::decode(frame)?)),
+            None => Ok(None),
+        }
+    }
+}
+
+impl Link for UdsLink {
+    fn say(&mut self, m: &MoveMsg) -> Result<()> {
+        self.send(&ToSupervisor::Move(*m))
+    }
+
+    /// A frame that does not decode.
+    fn say_garbage(&mut self) -> Result<()> {
+        let deadline = Instant::now() + self.timeout;
+        self.link
+            .send_with(deadline, |out| out.extend_from_slice(&[0xee; 40]))?;
+        Ok(())
+    }
+
+    fn send_learned(&mut self, bytes: &[u8]) -> Result<()> {
+        self.send(&ToSupervisor::Learned(bytes.to_vec()))
+    }
+
+    fn receive_bytes(&mut self, what: Bytes, deadline: Instant) -> Result<Received<Vec<u8>>> {
+        Ok(match (what, self.recv(deadline, self.spin)?) {
+            (_, None) => Received::TimedOut,
+            (Bytes::Values, Some(ToAgent::Values(b))) => Received::Got(b),
+            (Bytes::Restore, Some(ToAgent::Restore(len))) => {
+                if len > uds::MAX_STATE {
+                    bail!(
+                        "a state of {len} bytes, more than the {} allowed",
+                        uds::MAX_STATE
+                    );
+                }
+                let mut b = vec![0u8; len as usize];
+                if !self.link.recv_raw_into(&mut b, deadline)? {
+                    return Ok(Received::TimedOut);
+                }
+                Received::Got(b)
+            }
+            (Bytes::Values, Some(_)) => bail!("expected the start values after the hello"),
+            (Bytes::Restore, Some(_)) => bail!("expected the state to resume from after the hello"),
+        })
+    }
+
+    fn next_obs(&mut self, deadline: Instant) -> Result<Received<ObsMsg>> {
+        let Some(msg) = self.recv(deadline, self.spin)? else {
+            return Ok(Received::TimedOut);
+        };
+        let mut m = observation(msg)?;
+        // Keep only the newest request (as over shared memory).
+        while let Some(msg) = self.recv(Instant::now(), Duration::ZERO)? {
+            m = observation(msg)?;
+        }
+        Ok(Received::Got(m))
+    }
+}
+
+fn serve_uds(args: &Args) -> Result<()> {
     let path = args
         .socket
         .as_deref()
@@ -62,56 +134,14 @@ fn serve(args: &Args) -> Result<()> {
     if !link.recv_raw_into(buf.bytes_mut(), attach_deadline)? {
         bail!("the terrain's bytes did not arrive within {timeout:?}");
     }
-    let (view, mut agent, rates, attach) =
+    let (view, agent, rates, attach) =
         attach_agent(&header, buf.bytes(), args, setup, arrived, " (uds)")?;
-    let say = |link: &mut Framed, m: &ToSupervisor| -> Result<()> {
-        link.send_with(Instant::now() + timeout, |out| uds::encode_into(m, out))?;
-        Ok(())
+    let mut link = UdsLink {
+        link,
+        timeout,
+        spin: Duration::from_micros(args.spin_us),
     };
-    say(&mut link, &ToSupervisor::Move(hello(args, attach)))?;
-
-    let spin = Duration::from_micros(args.spin_us);
-    let mut identity = String::new();
-    if let Some(rates) = rates {
-        let frame = link
-            .recv(Instant::now() + timeout, spin)?
-            .with_context(|| format!("no start values from the supervisor within {timeout:?}"))?;
-        let ToAgent::Values(bytes) = uds::decode(frame)? else {
-            bail!("expected the start values after the hello");
-        };
-        identity = start_values(&mut agent, &bytes, args.role, rates)?;
-    }
-    let idle = Duration::from_secs(args.idle_timeout_s);
-    let mut garbage_sent = false;
-    loop {
-        let Some(frame) = link.recv(Instant::now() + idle, spin)? else {
-            bail!("no observation for {} s", args.idle_timeout_s);
-        };
-        let mut m = observation(uds::decode(frame)?)?;
-        // Keep only the newest request: an older one was answered too late
-        // already (as over shared memory).
-        while let Some(frame) = link.recv(Instant::now(), Duration::ZERO)? {
-            m = observation(uds::decode(frame)?)?;
-        }
-        match step(&mut agent, view, &m, args, &identity)? {
-            Step::Stop => return Ok(()),
-            Step::Learned(Some(bytes)) => {
-                say(&mut link, &ToSupervisor::Learned(bytes))?;
-                tracing::debug!(role, tick = m.tick, "learned values sent");
-            }
-            Step::Learned(None) => {}
-            Step::Answer(_)
-                if !garbage_sent && args.garbage_at_tick.is_some_and(|t| m.tick >= t) =>
-            {
-                garbage_sent = true;
-                tracing::warn!(role, tick = m.tick, "test hook: a malformed answer");
-                link.send_with(Instant::now() + timeout, |out| {
-                    out.extend_from_slice(&[0xee; 40]);
-                })?;
-            }
-            Step::Answer(msg) => say(&mut link, &ToSupervisor::Move(msg))?,
-        }
-    }
+    serve(&mut link, view, agent, rates, attach, args)
 }
 
 fn observation(msg: ToAgent) -> Result<shm::ObsMsg> {

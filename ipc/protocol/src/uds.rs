@@ -23,6 +23,9 @@ pub const MAX_FRAME: usize = 1 << 20;
 /// Longest resolved scenario text in a terrain.
 pub const MAX_SCENARIO: usize = 1 << 20;
 
+/// Longest agent state a restarted agent takes (`ToAgent::Restore`).
+pub const MAX_STATE: u64 = 1 << 30;
+
 /// Supervisor → agent.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ToAgent {
@@ -33,6 +36,10 @@ pub enum ToAgent {
     /// Learning modes, once right after the agent's hello: its start
     /// values as the bytes of a value file.
     Values(Vec<u8>),
+    /// A restarted agent (`--resume`), once right after its hello: the
+    /// length of the state to continue from (`peg_agent::AgentState::encode`),
+    /// whose bytes follow as one raw frame (a state can pass [`MAX_FRAME`]).
+    Restore(u64),
 }
 
 /// Agent → supervisor.
