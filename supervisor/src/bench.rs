@@ -32,11 +32,10 @@
 //! only uds is asked for); with two, `transports` has each one's.
 
 use crate::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
-use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats};
+use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats, UdsHost};
 use crate::referee::{PlayerFault, Players, Proposal, Tick};
 use crate::result::DecisionUs;
 use crate::transport::{ProcessHost, Transport};
-use crate::uds::UdsHost;
 use peg_agent::Observation;
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;

@@ -106,7 +106,11 @@ fn request(game: &str, base: &std::path::Path, line: &str) -> Result<serde_json:
 /// without `--game`.
 fn only_game(base: &std::path::Path) -> Result<String> {
     let mut games = Vec::new();
-    for e in std::fs::read_dir(base).into_iter().flatten().flatten() {
+    // iceoryx2 domains under `base`, socket folders of `--transport uds`.
+    let uds_base = std::path::Path::new(peg_ipc::uds::SOCKET_BASE);
+    let folders = std::fs::read_dir(base).into_iter().flatten().flatten();
+    let sockets = std::fs::read_dir(uds_base).into_iter().flatten().flatten();
+    for e in folders.chain(sockets) {
         let dir = e.path();
         if !e.file_name().to_string_lossy().starts_with("peg-") || !dir.join("ctl.sock").exists() {
             continue;

@@ -20,7 +20,6 @@ pub mod snapshot;
 pub mod stats;
 pub mod sweep;
 pub mod transport;
-pub mod uds;
 
 pub use game::{GameError, GameOptions, GameReport, InProcess, Observer, play};
 pub use referee::{Outcome, PlayerFault, Players, Proposal, Referee, RefereeError};

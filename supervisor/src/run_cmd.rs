@@ -38,8 +38,8 @@ pub struct RunArgs {
     #[command(flatten)]
     pub layout: crate::layout_args::LayoutArgs,
     /// The transport between the processes: iceoryx2 shared memory (the
-    /// default) or Unix domain sockets (uds: no world process, no
-    /// restarts, no `peg ctl`; same result).
+    /// default) or Unix domain sockets (uds: no world process; restarts
+    /// and `peg ctl` alike; same result).
     #[arg(long, value_enum, value_name = "TRANSPORT")]
     pub transport: Option<RunTransport>,
     /// Folder for result.json, replay.jsonl and map.png.

@@ -1,16 +1,14 @@
 //! Which transport a multi-process game runs over (`--transport`):
 //! iceoryx2 shared memory ([`MultiProcess`], the default) or Unix domain
-//! sockets ([`UdsHost`]). Both hosts implement [`ProcessHost`] and play the
-//! same turns through [`crate::game::play_on`] ([`play_with`]), so a game
-//! gives the same result over either. What both hosts do alike lives here
-//! too: their learning agents' start values and learned values, an answer
-//! turned into a proposal; their child processes are
-//! [`crate::processes::Proc`]s.
+//! sockets ([`UdsHost`]): the one host of [`crate::processes`] over either
+//! link. It implements [`ProcessHost`] and plays the turns through
+//! [`crate::game::play_on`] ([`play_with`]), so a game gives the same
+//! result over either. Here too: the learning agents' start values and
+//! learned values, and an answer turned into a proposal.
 
 use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
-use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats};
+use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats, UdsHost};
 use crate::referee::Proposal;
-use crate::uds::UdsHost;
 use peg_agent::AgentConfig;
 use peg_learner::{Learner, Rates, values};
 use peg_protocol::shm::{self, MoveMsg, SchemaError};

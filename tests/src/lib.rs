@@ -47,13 +47,21 @@ pub fn stderr(o: &Output) -> String {
 }
 
 /// Asserts that the game `game` left nothing in `/dev/shm` or
-/// `/tmp/iceoryx2` (its iceoryx2 domain is empty).
+/// `/tmp/iceoryx2` (its iceoryx2 domain is empty), and no socket folder
+/// (`--transport uds`).
 pub fn assert_clean(game: &str) {
-    let left = peg_ipc::Domain::new(game)
+    let mut left = peg_ipc::Domain::new(game)
         .expect("a valid game id")
         .leftovers();
+    left.extend(peg_ipc::uds::socket_dirs(
+        game,
+        Path::new(peg_ipc::uds::SOCKET_BASE),
+    ));
     assert!(left.is_empty(), "game {game} left {left:?}");
 }
+
+/// The transports a multi-process game can run over (`--transport`).
+pub const TRANSPORTS: [&str; 2] = ["iceoryx2", "uds"];
 
 /// The JSON a successful command printed; panics with its stderr otherwise.
 pub fn json(o: &Output, what: &str) -> Value {

@@ -406,3 +406,28 @@ fn the_world_refuses_a_terrain_file_of_the_wrong_size() {
     );
     assert_clean(&game);
 }
+
+/// A `peg-agent` started by hand, with no game to join, gives up after
+/// its attach timeout (exit 2) and leaves nothing in `/dev/shm`.
+#[test]
+fn a_lone_agent_leaves_nothing_behind() {
+    let game = game_id("lone-agent");
+    let o = std::process::Command::new(bin("peg-agent"))
+        .args([
+            "--game",
+            &game,
+            "--role",
+            "evader",
+            "--attach-timeout-ms",
+            "200",
+        ])
+        .output()
+        .expect("peg-agent runs");
+    assert_eq!(o.status.code(), Some(2), "{}", peg_tests::stderr(&o));
+    assert!(
+        peg_tests::stderr(&o).contains("no terrain"),
+        "{}",
+        peg_tests::stderr(&o)
+    );
+    assert_clean(&game);
+}

@@ -68,7 +68,13 @@ fn late_game(dir: &Path, id: &str, extra: &[&str]) -> Value {
 
 #[test]
 fn a_late_agent_is_played_again_exactly() {
-    for (transport, max_missed) in [("iceoryx2", "0"), ("uds", "0"), ("iceoryx2", "3")] {
+    let cases = [
+        ("iceoryx2", "0"),
+        ("uds", "0"),
+        ("iceoryx2", "3"),
+        ("uds", "3"),
+    ];
+    for (transport, max_missed) in cases {
         let what = format!("{transport}, --max-missed {max_missed}");
         let dir = tempfile::tempdir().unwrap();
         let dir = dir.path();

@@ -3,10 +3,12 @@
 //! state after its last answer, so the game equals its uninterrupted twin
 //! bit for bit (trajectory_hash, violations, value files); `restarts`
 //! counts it; an agent that keeps dying ends the game with a clear error.
-//! Every game leaves nothing in `/dev/shm`.
+//! Every game leaves nothing in `/dev/shm` (nor a socket folder). The
+//! agents' faults are played over both transports (`TRANSPORTS`); the
+//! world's, over iceoryx2, the one transport with a world process.
 
 use peg_tests::{
-    agent_cmd, alive, assert_clean, bin, comparable, game_id, json, peg, pid_of, signal,
+    TRANSPORTS, agent_cmd, alive, assert_clean, bin, comparable, game_id, json, peg, pid_of, signal,
 };
 use serde_json::Value;
 
@@ -41,20 +43,28 @@ fn crash_ticks(n: usize) -> Vec<u32> {
 fn a_crashed_evader_is_restarted_and_the_game_is_unchanged() {
     let dir = tempfile::tempdir().unwrap();
     for (seed, tick) in [1u32, 2].into_iter().zip(crash_ticks(2)) {
+        for t in TRANSPORTS {
+            crashed_evader(dir.path(), seed, tick, t);
+        }
+    }
+}
+
+fn crashed_evader(dir: &std::path::Path, seed: u32, tick: u32, transport: &str) {
+    {
         let seed = seed.to_string();
-        let twin_id = game_id(&format!("pe-twin-{seed}"));
+        let twin_id = game_id(&format!("pe-twin-{seed}-{transport}"));
         let twin = json(
             &peg(
                 &[
                     "run", "--mode", "pe", "--seed", &seed, "--json", "--game", &twin_id,
                 ],
-                dir.path(),
+                dir,
             ),
             "twin",
         );
         let ticks = twin["ticks"].as_u64().unwrap() as u32;
         let tick = 1 + tick % ticks.saturating_sub(5).max(1);
-        let id = game_id(&format!("pe-crash-{seed}"));
+        let id = game_id(&format!("pe-crash-{seed}-{transport}"));
         let cmd = agent_cmd(&format!("--crash-at-tick {tick}"));
         let crashed = json(
             &peg(
@@ -67,19 +77,25 @@ fn a_crashed_evader_is_restarted_and_the_game_is_unchanged() {
                     "--json",
                     "--game",
                     &id,
+                    "--transport",
+                    transport,
                     "--evader-cmd",
                     &cmd,
                 ],
-                dir.path(),
+                dir,
             ),
             "crashed",
         );
-        assert_eq!(restarts(&crashed, "evader"), 1, "seed {seed} tick {tick}");
+        assert_eq!(
+            restarts(&crashed, "evader"),
+            1,
+            "{transport}: seed {seed} tick {tick}"
+        );
         assert_eq!(restarts(&crashed, "pursuer"), 0);
         assert_eq!(
             comparable(crashed),
             comparable(twin),
-            "seed {seed} tick {tick}"
+            "{transport}: seed {seed} tick {tick}"
         );
         assert_clean(&twin_id);
         assert_clean(&id);
@@ -93,6 +109,8 @@ fn a_crashed_evader_is_restarted_and_the_game_is_unchanged() {
 fn crashed_learners_save_the_same_values() {
     let ticks = crash_ticks(12);
     for (k, seed) in ["1", "2", "3", "4", "5", "6"].into_iter().enumerate() {
+        // Each seed over one transport, in turn.
+        let transport = TRANSPORTS[k % TRANSPORTS.len()];
         let dir = tempfile::tempdir().unwrap();
         let (va, vb) = (dir.path().join("a"), dir.path().join("b"));
         let (twin_id, id) = (
@@ -111,6 +129,8 @@ fn crashed_learners_save_the_same_values() {
                 id,
                 "--values",
                 values.to_str().unwrap(),
+                "--transport",
+                transport,
             ];
             args.extend_from_slice(extra);
             json(&peg(&args, dir.path()), id)
@@ -125,7 +145,7 @@ fn crashed_learners_save_the_same_values() {
             agent_cmd(&format!("--crash-at-tick {tp}")),
         );
         let crashed = run(&id, &vb, &["--evader-cmd", &e, "--pursuer-cmd", &p]);
-        let what = format!("seed {seed}, evader killed at {te}, pursuer at {tp}");
+        let what = format!("{transport}: seed {seed}, evader killed at {te}, pursuer at {tp}");
         assert_eq!(restarts(&crashed, "evader"), 1, "{what}");
         assert_eq!(restarts(&crashed, "pursuer"), 1, "{what}");
         assert_eq!(
@@ -148,8 +168,14 @@ fn crashed_learners_save_the_same_values() {
 
 #[test]
 fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
+    for t in TRANSPORTS {
+        keeps_dying(t);
+    }
+}
+
+fn keeps_dying(transport: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let id = game_id("doomed");
+    let id = game_id(&format!("doomed-{transport}"));
     let cmd = agent_cmd("--crash-at-tick 5 --crash-on-resume");
     let o = peg(
         &[
@@ -160,6 +186,8 @@ fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
             &id,
             "--max-restarts",
             "2",
+            "--transport",
+            transport,
             "--evader-cmd",
             &cmd,
         ],
@@ -172,13 +200,20 @@ fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
     assert_clean(&id);
 }
 
-/// Starts a slowed game, waits until it passed tick 10, acts on it with
-/// `act(id, status)`, and returns its result; none of its processes is
-/// left running.
-fn live_game(name: &str, act: impl FnOnce(&str, &Value)) -> Value {
-    let id = game_id(name);
-    let (v, pids, _dir) =
-        peg_tests::live_game(&id, &["--mode", "pe", "--turn-delay-ms", "5"], 10, act);
+/// Starts a slowed game over `transport`, waits until it passed tick 10,
+/// acts on it with `act(id, status)`, and returns its result; none of its
+/// processes is left running.
+fn live_game(name: &str, transport: &str, act: impl FnOnce(&str, &Value)) -> Value {
+    let id = game_id(&format!("{name}-{transport}"));
+    let args = [
+        "--mode",
+        "pe",
+        "--turn-delay-ms",
+        "5",
+        "--transport",
+        transport,
+    ];
+    let (v, pids, _dir) = peg_tests::live_game(&id, &args, 10, act);
     assert!(pids.iter().all(|&p| !alive(p)), "{name}: a process is left");
     assert_clean(&id);
     v
@@ -200,24 +235,36 @@ fn twin() -> Value {
 
 #[test]
 fn a_sigkilled_evader_is_restarted_and_the_game_is_unchanged() {
-    let v = live_game("sigkill", |_, s| signal(pid_of(s, "evader"), "-KILL"));
-    assert_eq!(restarts(&v, "evader"), 1);
-    assert_eq!(comparable(v), comparable(twin()));
+    let twin = comparable(twin());
+    for t in TRANSPORTS {
+        let v = live_game("sigkill", t, |_, s| signal(pid_of(s, "evader"), "-KILL"));
+        assert_eq!(restarts(&v, "evader"), 1, "{t}");
+        assert_eq!(comparable(v), twin, "{t}");
+    }
 }
 
 #[test]
 fn peg_ctl_restart_restarts_at_a_tick_boundary() {
-    let v = live_game("ctl-restart", |id, _| {
-        ctl(id, &["restart", "pursuer"]);
-    });
-    assert_eq!(restarts(&v, "pursuer"), 1);
-    assert_eq!(restarts(&v, "evader"), 0);
-    assert_eq!(comparable(v), comparable(twin()));
+    let twin = comparable(twin());
+    for t in TRANSPORTS {
+        let v = live_game("ctl-restart", t, |id, _| {
+            ctl(id, &["restart", "pursuer"]);
+        });
+        assert_eq!(restarts(&v, "pursuer"), 1, "{t}");
+        assert_eq!(restarts(&v, "evader"), 0, "{t}");
+        assert_eq!(comparable(v), twin, "{t}");
+    }
 }
 
 #[test]
 fn a_stopped_agent_misses_its_deadlines_and_is_restarted() {
-    let id = game_id("sigstop");
+    for t in TRANSPORTS {
+        stopped_agent(t);
+    }
+}
+
+fn stopped_agent(transport: &str) {
+    let id = game_id(&format!("sigstop-{transport}"));
     let (v, pids, _dir) = peg_tests::live_game(
         &id,
         &[
@@ -229,6 +276,8 @@ fn a_stopped_agent_misses_its_deadlines_and_is_restarted() {
             "100",
             "--max-missed",
             "3",
+            "--transport",
+            transport,
         ],
         10,
         |_, s| signal(pid_of(s, "evader"), "-STOP"),
@@ -322,10 +371,25 @@ fn a_hostile_agent_is_refused_move_by_move_and_the_game_finishes() {
 
 #[test]
 fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
-    let id = game_id("replace");
+    for t in TRANSPORTS {
+        replace_pursuer(t);
+    }
+}
+
+fn replace_pursuer(transport: &str) {
+    let id = game_id(&format!("replace-{transport}"));
     let (v, pids, dir) = peg_tests::live_game(
         &id,
-        &["--mode", "pe", "--turn-delay-ms", "5", "--out", "out"],
+        &[
+            "--mode",
+            "pe",
+            "--turn-delay-ms",
+            "5",
+            "--out",
+            "out",
+            "--transport",
+            transport,
+        ],
         10,
         |id, _| {
             ctl(
@@ -406,13 +470,22 @@ fn peg_ctl_replace_swaps_the_pursuer_for_greedy_and_the_replay_shows_it() {
 /// uninterrupted twin's.
 #[test]
 fn an_agent_dying_after_its_answer_leaves_the_others_turn_alone() {
+    for t in TRANSPORTS {
+        dying_after_answer(t);
+    }
+}
+
+fn dying_after_answer(transport: &str) {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("short.toml"),
         "name = \"short\"\nmax_ticks = 60\n",
     )
     .unwrap();
-    let (twin_id, id) = (game_id("after-twin"), game_id("after-answer"));
+    let (twin_id, id) = (
+        game_id(&format!("after-twin-{transport}")),
+        game_id(&format!("after-answer-{transport}")),
+    );
     let twin = json(
         &peg(
             &["run", "short.toml", "--json", "--game", &twin_id],
@@ -430,6 +503,8 @@ fn an_agent_dying_after_its_answer_leaves_the_others_turn_alone() {
                 "--json",
                 "--game",
                 &id,
+                "--transport",
+                transport,
                 "--evader-cmd",
                 &evader,
                 "--pursuer-cmd",
@@ -450,21 +525,24 @@ fn an_agent_dying_after_its_answer_leaves_the_others_turn_alone() {
 /// program takes the seat again from the same state, and says why.
 #[test]
 fn a_replacement_that_fails_leaves_the_previous_agent_playing() {
-    let v = live_game("replace-bogus", |id, _| {
-        ctl(
-            id,
-            &["replace", "evader", "--cmd", "peg-agent --policy bogus"],
+    let twin = comparable(twin());
+    for t in TRANSPORTS {
+        let v = live_game("replace-bogus", t, |id, _| {
+            ctl(
+                id,
+                &["replace", "evader", "--cmd", "peg-agent --policy bogus"],
+            );
+        });
+        let events = v["events"].as_array().expect("events");
+        assert_eq!(events.len(), 1, "{t}: {v}");
+        assert_eq!(events[0]["event"], "ctl_restart");
+        assert!(
+            events[0]["detail"].as_str().unwrap().contains("failed"),
+            "{t}: {v}"
         );
-    });
-    let events = v["events"].as_array().expect("events");
-    assert_eq!(events.len(), 1, "{v}");
-    assert_eq!(events[0]["event"], "ctl_restart");
-    assert!(
-        events[0]["detail"].as_str().unwrap().contains("failed"),
-        "{v}"
-    );
-    assert!(!events[0]["cmd"].as_str().unwrap().contains("bogus"), "{v}");
-    assert_eq!(comparable(v), comparable(twin()));
+        assert!(!events[0]["cmd"].as_str().unwrap().contains("bogus"), "{v}");
+        assert_eq!(comparable(v), twin, "{t}");
+    }
 }
 
 /// SIGSTOP then SIGCONT (a debugger, a laptop lid) of an agent and of the
@@ -514,9 +592,18 @@ fn stopping_and_continuing_an_agent_and_the_world_changes_nothing() {
 /// `--max-restarts`, the game ends naming the policy.
 #[test]
 fn a_restarted_agent_that_dies_before_it_attaches_is_restarted_again() {
+    for t in TRANSPORTS {
+        dies_before_attach(t);
+    }
+}
+
+fn dies_before_attach(transport: &str) {
     let dir = tempfile::tempdir().unwrap();
     let deaths = dir.path().join("deaths");
-    let (twin_id, id) = (game_id("attach-twin"), game_id("attach-death"));
+    let (twin_id, id) = (
+        game_id(&format!("attach-twin-{transport}")),
+        game_id(&format!("attach-death-{transport}")),
+    );
     let twin = json(
         &peg(
             &["run", "--mode", "pe", "--json", "--game", &twin_id],
@@ -539,6 +626,8 @@ fn a_restarted_agent_that_dies_before_it_attaches_is_restarted_again() {
             &id,
             "--max-restarts",
             "3",
+            "--transport",
+            transport,
             "--evader-cmd",
             &evader,
         ],
@@ -557,7 +646,7 @@ fn a_restarted_agent_that_dies_before_it_attaches_is_restarted_again() {
     assert_clean(&id);
 
     // Every restart dies so: the 3rd crash passes --max-restarts 2.
-    let id = game_id("attach-doomed");
+    let id = game_id(&format!("attach-doomed-{transport}"));
     std::fs::write(&deaths, "10").unwrap();
     let o = peg(
         &[
@@ -568,6 +657,8 @@ fn a_restarted_agent_that_dies_before_it_attaches_is_restarted_again() {
             &id,
             "--max-restarts",
             "2",
+            "--transport",
+            transport,
             "--evader-cmd",
             &evader,
         ],

@@ -1,12 +1,13 @@
 //! End-to-end: `peg run --transport uds` (`docs/processes.md`, "UDS
 //! transport"). The same game gives the same result over Unix sockets as
 //! in process and over iceoryx2; learning games save the same value files;
-//! a malformed answer is refused, a dying agent fails the game with a
-//! clear error; nothing is left in the socket folder or in `/dev/shm`.
+//! a malformed answer is refused, a dying agent is restarted (the restart
+//! suite, `restarts.rs`, plays over both transports); nothing is left in the socket folder or in `/dev/shm`.
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::{agent_cmd, assert_clean, game_id, json, peg, stderr, untimed};
+use peg_tests::{TRANSPORTS, agent_cmd, assert_clean, game_id, json, peg, stderr, untimed};
+use serde_json::Value;
 use std::path::Path;
 
 /// Nothing of `game` is left: no socket folder, no iceoryx2 files.
@@ -109,53 +110,57 @@ fn learning_over_unix_sockets_saves_the_in_process_values() {
     }
 }
 
-#[test]
-fn a_malformed_answer_is_refused_and_the_game_goes_on() {
-    let dir = tempfile::tempdir().unwrap();
-    let game = game_id("garbage");
-    let cmd = agent_cmd("--garbage-at-tick 3");
-    let r = json(
-        &peg(
-            &[
-                "run",
-                "--json",
-                "--transport",
-                "uds",
-                "--game",
-                &game,
-                "--evader-cmd",
-                &cmd,
-            ],
-            dir.path(),
-        ),
-        "garbage",
-    );
-    assert_no_leftovers(&game);
-    assert_eq!(r["agents"]["evader"]["rejected_moves"], 1, "{r}");
-    assert_eq!(r["agents"]["pursuer"]["rejected_moves"], 0, "{r}");
+/// `peg run --json --transport TRANSPORT --game GAME FLAG CMD` in `dir`,
+/// `CMD` being `peg-agent EXTRA` (`FLAG`: `--evader-cmd` or `--pursuer-cmd`).
+fn game_with(dir: &Path, transport: &str, game: &str, flag: &str, extra: &str) -> Value {
+    let cmd = agent_cmd(extra);
+    let args = [
+        "run",
+        "--json",
+        "--transport",
+        transport,
+        "--game",
+        game,
+        flag,
+        &cmd,
+    ];
+    json(&peg(&args, dir), game)
 }
 
 #[test]
-fn a_dying_agent_fails_the_game_and_bad_input_exits_2() {
+fn a_malformed_answer_is_refused_and_the_game_goes_on() {
     let dir = tempfile::tempdir().unwrap();
-    // No restarts over sockets: the crash ends the game (exit 1).
+    for t in TRANSPORTS {
+        let game = game_id(&format!("garbage-{t}"));
+        let r = game_with(dir.path(), t, &game, "--evader-cmd", "--garbage-at-tick 3");
+        assert_no_leftovers(&game);
+        assert_eq!(r["agents"]["evader"]["rejected_moves"], 1, "{t}: {r}");
+        assert_eq!(r["agents"]["pursuer"]["rejected_moves"], 0, "{t}: {r}");
+    }
+}
+
+#[test]
+fn a_dying_agent_is_restarted_and_bad_input_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    // A crash is restarted over sockets too, from the agent's state.
     let game = game_id("crash");
-    let cmd = agent_cmd("--crash-at-tick 4");
-    let o = peg(
-        &[
-            "run",
-            "--transport",
-            "uds",
-            "--game",
-            &game,
-            "--pursuer-cmd",
-            &cmd,
-        ],
+    let v = game_with(
         dir.path(),
+        "uds",
+        &game,
+        "--pursuer-cmd",
+        "--crash-at-tick 4",
     );
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("pursuer"), "{}", stderr(&o));
-    assert!(stderr(&o).contains("exit status: 3"), "{}", stderr(&o));
+    assert_eq!(v["agents"]["pursuer"]["restarts"], 1, "{v}");
+    let events = v["events"].as_array().expect("events");
+    assert_eq!(events[0]["event"], "crash_restart", "{v}");
+    assert!(
+        events[0]["detail"]
+            .as_str()
+            .unwrap()
+            .contains("exit status: 3"),
+        "{v}"
+    );
     assert_no_leftovers(&game);
 
     // A program that is no agent exits before it attaches (exit 2).
@@ -221,6 +226,9 @@ fn a_late_agent_stays_put_and_is_counted() {
                 &slow,
                 "--deadline-ms",
                 "100",
+                // Late, not hung: never restarted for it (as over iceoryx2).
+                "--max-missed",
+                "0",
             ],
             dir.path(),
         ),
@@ -229,6 +237,7 @@ fn a_late_agent_stays_put_and_is_counted() {
     let p = &v["agents"]["pursuer"];
     assert!(p["missed_deadlines"].as_u64().unwrap() > 0, "{p}");
     assert_eq!(p["path_length"], 0, "a late agent never moves: {p}");
+    assert_eq!(p["restarts"], 0, "{p}");
     assert_eq!(v["agents"]["evader"]["missed_deadlines"], 0, "{v}");
     assert_no_leftovers(&game);
 }

@@ -3,11 +3,13 @@
 
 use super::*;
 
-impl MultiProcess {
+impl<L: Link> MultiProcess<L> {
     /// At a tick boundary: restarts a dead world, then does the `peg ctl`
     /// requests that came since the last tick.
     pub(super) fn serve_requests(&mut self) -> Result<(), String> {
-        if let Some(st) = self.procs[0].poll() {
+        if self.world.is_some()
+            && let Some(st) = self.procs[0].poll()
+        {
             self.restart_world(&format!("exited ({st})"))?;
         }
         let reqs: Vec<String> = std::mem::take(&mut *self.requests.lock().expect("requests"));
@@ -161,10 +163,24 @@ pub(super) fn serve(
     w.write_all(b"\n")
 }
 
+/// The control socket of the running game `game`: in its iceoryx2 domain
+/// (under `base`), or in its socket folder (`--transport uds`).
+fn ctl_socket(game: &str, base: &Path) -> Result<PathBuf, ProcessError> {
+    let path = Domain::under(game, base)?.ctl_socket();
+    if path.exists() {
+        return Ok(path);
+    }
+    let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
+    Ok(dirs
+        .into_iter()
+        .map(|d| d.join("ctl.sock"))
+        .find(|p| p.exists())
+        .unwrap_or(path))
+}
+
 /// Asks the running game `game` (domains under `base`) one control request.
 pub fn ctl_request(game: &str, base: &Path, request: &str) -> Result<String, ProcessError> {
-    let domain = Domain::under(game, base)?;
-    let path = domain.ctl_socket();
+    let path = ctl_socket(game, base)?;
     let io = |source| ProcessError::Io {
         path: path.clone(),
         source,

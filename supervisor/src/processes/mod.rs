@@ -1,40 +1,57 @@
-//! The multi-process host (`docs/processes.md`): one process per role,
-//! iceoryx2 shared memory between them, the same [`Referee`] as in process.
+//! The multi-process host (`docs/processes.md`): one process per role, the
+//! same [`crate::Referee`] as in process, over either transport: a [`Link`]
+//! carries the messages ([`ShmLink`]: iceoryx2 shared memory and a world
+//! process; [`UdsLink`]: Unix sockets, the terrain sent by the supervisor).
+//! Everything else is the host's, the same over both: attach, turns and
+//! deadlines, refused answers, restarts of dead, hung or replaced agents
+//! from their state after their last answer, `peg ctl`, the learning
+//! agents' values.
 //!
-//! [`MultiProcess::start`] claims the game's iceoryx2 domain (removing what
-//! killed games left), writes the resolved scenario for the world, opens
-//! the supervisor's services, spawns `peg-world`, waits for the terrain,
-//! checks its digest against its own, spawns one `peg-agent` per role and
-//! waits for each hello. Per tick, [`Players::decide_all`] publishes every
-//! observation first, then waits (spin, then block on an event) until all
+//! [`MultiProcess::start`] opens the link (for iceoryx2: claims the game's
+//! domain, removing what killed games left, and writes the scenario and
+//! the terrain's layers for the world), starts the world (iceoryx2) and one
+//! `peg-agent` per role, checks the world's terrain digest against its
+//! own and waits for each hello. Per tick, [`Players::decide_all`] sends
+//! every observation first, then waits (spin, then block) until all
 //! answers are in or the per-turn deadline passes: a late agent stays put,
 //! counted in `missed_deadlines`. Every wait has a deadline. Dropping the
 //! host stops the processes (stop message, then SIGKILL), reaps them and
-//! removes the domain's files.
+//! closes the link (removing its files).
 //!
 //! Learning modes: each agent process owns its learner during the game, as
-//! in process. Its start values go to it after its hello (`values/<role>`,
-//! a value file's bytes: the loaded file's learner, or new values from the
-//! agent's own stream, drawn here with the same code); at the end a FINISH
-//! observation carries its final cell, the agent makes its last update and
-//! sends its learner back (`learned/<role>`), and the supervisor checks and
-//! saves it like the in-process learners (`learning::save`).
+//! in process. Its start values go to it after its hello (a value file's
+//! bytes: the loaded file's learner, or new values from the agent's own
+//! stream, drawn here with the same code); at the end a FINISH observation
+//! carries its final cell, the agent makes its last update and sends its
+//! learner back, and the supervisor checks and saves it like the
+//! in-process learners (`learning::save`).
 //!
-//! The host is split along its phases: [`start`] (claim the domain, start
-//! the world, attach the agents; stop them), [`turn`] (one turn: every
+//! The host is split along its phases: [`start`] (open the link, start the
+//! world, attach the agents; stop them), [`turn`] (one turn: every
 //! observation out, every answer in; the game's end), [`restart`] (dead,
 //! hung or replaced agents, a dead world), [`ctl`] (`peg ctl` requests at
-//! tick boundaries) and [`proc`] (a child process).
+//! tick boundaries) and [`proc`] (a child process); the transports are
+//! [`link`] (the trait and the wait over it), [`shm`] and [`uds`].
 
 mod ctl;
+mod link;
 mod proc;
 mod restart;
+mod shm;
 mod start;
 mod turn;
+mod uds;
 
 use ctl::CtlServer;
 pub use ctl::ctl_request;
+pub use link::Link;
+use link::{Bytes, Inbound, wait_until};
 pub(crate) use proc::{Proc, reap_within};
+pub use shm::ShmLink;
+pub use uds::UdsLink;
+
+/// The host over Unix sockets (`--transport uds`).
+pub type UdsHost = MultiProcess<UdsLink>;
 
 use crate::game::{GameError, Host, Timing};
 use crate::learning;
@@ -42,18 +59,10 @@ use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
 use crate::result::{EventKind, EventRecord};
 use crate::transport::{self, ProcessHost, agent_err};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
 use peg_agent::{AgentState, Observation};
-use peg_ipc::{Domain, IpcError, OwnerLock, Waited, wait_for};
+use peg_ipc::{Domain, IpcError, Waited};
 use peg_learner::{Learner, Rates};
-use peg_protocol::shm::{
-    self, GameState, MoveMsg, ObsMsg, SchemaError, TerrainHeader, move_kind, outcome_code,
-    services, world_event,
-};
+use peg_protocol::shm::{GameState, MoveMsg, PROTOCOL, SchemaError, move_kind, outcome_code};
 use peg_protocol::wire;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain};
@@ -232,20 +241,20 @@ pub struct Status {
     pub processes: Vec<ProcessInfo>,
 }
 
-/// An agent's seat: its services and its numbers.
+/// An agent's seat: its process and its numbers (its messages go
+/// through the link's seat of the same index).
 struct Seat {
     role: AgentRole,
-    obs: Publisher<ipc::Service, ObsMsg, ()>,
-    obs_ready: Notifier<ipc::Service>,
-    moves: Subscriber<ipc::Service, MoveMsg, ()>,
     /// Index of its process in `procs`.
     proc: usize,
     timing: Timing,
     answer: Option<MoveMsg>,
-    /// Learning modes: the value services and the values both ways.
+    /// Learning modes: the values both ways.
     learn: Option<LearnSeat>,
     /// Its command line (program and own options), for restarts.
     argv: Vec<String>,
+    /// What the link appends to its command line after `--role ROLE`.
+    link_args: Vec<String>,
     /// The agent's state after its last answer (`AgentState::apply` of
     /// each answer's delta): what a restarted process continues from.
     state: AgentState,
@@ -254,6 +263,9 @@ struct Seat {
     sent: std::collections::VecDeque<(u64, u32, Cell)>,
     /// This tick's answer was refused unread (a hostile or broken agent).
     refused: Option<Rejection>,
+    /// Why its link was lost (its process is restarted when it is next
+    /// waited for).
+    lost: Option<String>,
     /// Ticks whose late answers came since [`Host::take_late_answers`].
     late: Vec<u32>,
     /// Deadlines missed in a row (a hang, at `RestartPolicy::max_missed`).
@@ -262,71 +274,96 @@ struct Seat {
     /// and faults (crashes and hangs) alone.
     restarts: u32,
     crashes: u32,
-    /// The publisher of the last state handed to a restarted process.
-    restore: Option<Publisher<ipc::Service, [u8], ()>>,
 }
 
 impl Seat {
-    /// Takes every message waiting on `move/<role>`: each good MOVE's delta
-    /// goes into the state copy, and the answer to `seq` is kept. Anything
-    /// else an agent sends refuses this tick's answer (rejected and
-    /// counted, never fatal): another kind of message, an answer to no
+    /// Takes every message waiting on seat `i` of `link`: each good MOVE's
+    /// delta goes into the state copy, and the answer to `seq` is kept.
+    /// Anything else an agent sends refuses this tick's answer (rejected
+    /// and counted, never fatal): another kind of message, an answer to no
     /// request, an answer to `seq` for another tick or that cannot be read.
-    fn drain(&mut self, seq: u64) {
-        while let Ok(Some(m)) = self.moves.receive() {
-            let role = self.role.name();
-            if m.kind != move_kind::MOVE {
-                tracing::warn!(role, kind = m.kind, "not a move: refused");
-                self.refuse(Rejection::Malformed);
-                continue;
-            }
-            // Newest first: the answer to this tick is normally the last sent.
-            let Some(&(_, tick, at)) = self.sent.iter().rev().find(|(q, _, _)| *q == m.seq) else {
-                if m.seq < seq && m.seq > 0 {
-                    // Asked so long ago that it is no longer kept: too late
-                    // to matter, and no fault of this tick's answer.
+    fn drain(&mut self, link: &mut impl Link, i: usize, seq: u64) {
+        if self.lost.is_some() {
+            return;
+        }
+        loop {
+            match link.receive(i) {
+                Ok(Some(Inbound::Move(m))) => self.take(&m, seq),
+                Ok(Some(Inbound::Learned(_))) => {
                     tracing::warn!(
-                        role,
-                        seq = m.seq,
-                        "answer older than the kept requests: ignored"
+                        role = self.role.name(),
+                        "values where a move belongs: refused"
                     );
-                } else {
-                    tracing::warn!(role, seq = m.seq, "answer to no request: refused");
-                    self.refuse(Rejection::WrongTick);
+                    self.refuse(Rejection::Malformed);
                 }
-                continue;
-            };
-            if m.tick != tick {
+                Ok(Some(Inbound::Garbage(e))) => {
+                    tracing::warn!(role = self.role.name(), error = %e, "malformed answer refused");
+                    self.refuse(Rejection::Malformed);
+                }
+                Ok(None) => return,
+                Err(why) => {
+                    tracing::warn!(role = self.role.name(), why, "link lost");
+                    self.lost = Some(why);
+                    return;
+                }
+            }
+        }
+    }
+
+    /// One message [`Seat::drain`] took.
+    fn take(&mut self, m: &MoveMsg, seq: u64) {
+        let role = self.role.name();
+        if m.kind != move_kind::MOVE {
+            tracing::warn!(role, kind = m.kind, "not a move: refused");
+            self.refuse(Rejection::Malformed);
+            return;
+        }
+        // Newest first: the answer to this tick is normally the last sent.
+        let Some(&(_, tick, at)) = self.sent.iter().rev().find(|(q, _, _)| *q == m.seq) else {
+            if m.seq < seq && m.seq > 0 {
+                // Asked so long ago that it is no longer kept: too late
+                // to matter, and no fault of this tick's answer.
                 tracing::warn!(
                     role,
                     seq = m.seq,
-                    tick = m.tick,
-                    asked = tick,
-                    "wrong tick: refused"
+                    "answer older than the kept requests: ignored"
                 );
-                if m.seq == seq {
-                    self.refuse(Rejection::WrongTick);
-                }
-                continue;
+            } else {
+                tracing::warn!(role, seq = m.seq, "answer to no request: refused");
+                self.refuse(Rejection::WrongTick);
             }
-            if let Err(e) = wire::answer(&m) {
-                tracing::warn!(role, error = %e, "unreadable answer: refused");
-                if m.seq == seq {
-                    self.refuse(Rejection::Malformed);
-                }
-                continue;
+            return;
+        };
+        if m.tick != tick {
+            tracing::warn!(
+                role,
+                seq = m.seq,
+                tick = m.tick,
+                asked = tick,
+                "wrong tick: refused"
+            );
+            if m.seq == seq {
+                self.refuse(Rejection::WrongTick);
             }
-            match wire::delta(&m, at) {
-                Ok(d) => self.state.apply(&d),
-                Err(e) => tracing::warn!(role, error = %e, "bad state delta"),
+            return;
+        }
+        if let Err(e) = wire::answer(m) {
+            tracing::warn!(role, error = %e, "unreadable answer: refused");
+            if m.seq == seq {
+                self.refuse(Rejection::Malformed);
             }
-            if m.seq != seq {
-                // The agent decided on that tick's observation after all.
-                self.late.push(tick + 1);
-            }
-            if m.seq == seq && self.refused.is_none() {
-                self.answer = Some(*m);
-            }
+            return;
+        }
+        match wire::delta(m, at) {
+            Ok(d) => self.state.apply(&d),
+            Err(e) => tracing::warn!(role, error = %e, "bad state delta"),
+        }
+        if m.seq != seq {
+            // The agent decided on that tick's observation after all.
+            self.late.push(tick + 1);
+        }
+        if m.seq == seq && self.refused.is_none() {
+            self.answer = Some(*m);
         }
     }
 
@@ -344,8 +381,6 @@ impl Seat {
 
 /// A learning agent's values: sent at the start, received at the end.
 struct LearnSeat {
-    values: Publisher<ipc::Service, [u8], ()>,
-    learned: Subscriber<ipc::Service, [u8], ()>,
     rates: Rates,
     /// The value file bytes of its start values.
     start: Vec<u8>,
@@ -388,13 +423,21 @@ impl TurnStats {
     }
 }
 
-/// The multi-process host. Field order is drop order: ports, then the
-/// node, then the domain lock (whose drop removes the domain's files).
-pub struct MultiProcess {
+/// What a restarted world needs: its command line and arguments, its
+/// terrain's digest and the last committed state.
+struct World {
+    argv: Vec<String>,
+    args: Vec<String>,
+    digest: String,
+    last_commit: Option<GameState>,
+    restarts: u32,
+}
+
+/// The multi-process host over the link `L`. Field order is drop order:
+/// the link goes last (its drop removes the game's files).
+pub struct MultiProcess<L: Link = ShmLink> {
     seats: Vec<Seat>,
-    wake: Listener<ipc::Service>,
-    world: Notifier<ipc::Service>,
-    commit: Publisher<ipc::Service, GameState, ()>,
+    /// The world first (links with a world), then the agents.
     procs: Vec<Proc>,
     status: Arc<Mutex<Status>>,
     ctl: Option<CtlServer>,
@@ -403,7 +446,8 @@ pub struct MultiProcess {
     spin: Duration,
     stats: TurnStats,
     /// Learning modes: the scenario identity of the value files, and how
-    /// long to wait for the agents' learned values.
+    /// long to wait for the agents' learned values (and a restarted
+    /// process's hello).
     identity: String,
     finish_timeout: Duration,
     restart: RestartPolicy,
@@ -412,29 +456,19 @@ pub struct MultiProcess {
     requests: Arc<Mutex<Vec<String>>>,
     /// What was done to processes since the last [`Host::take_events`].
     events: Vec<EventRecord>,
-    /// The world's command line and arguments, its terrain's digest and
-    /// the last committed state: what a restarted world needs.
-    world_argv: Vec<String>,
-    world_args: Vec<String>,
-    digest: String,
-    last_commit: Option<GameState>,
-    world_restarts: u32,
-    node: Option<Node<ipc::Service>>,
-    domain: Domain,
-    _lock: OwnerLock,
+    world: Option<World>,
+    game: String,
+    link: L,
 }
 
-impl std::fmt::Debug for MultiProcess {
+impl<L: Link> std::fmt::Debug for MultiProcess<L> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("MultiProcess")
-            .field("game", &self.domain.game())
+            .field("game", &self.game)
+            .field("transport", &L::NAME)
             .field("procs", &self.procs)
             .finish_non_exhaustive()
     }
-}
-
-fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
-    move |e| IpcError::iox(what, e)
 }
 
 /// The scenario as the other processes get it: file paths absolute, so
@@ -456,12 +490,9 @@ pub fn portable(s: &Scenario) -> Scenario {
     s
 }
 
-impl Drop for MultiProcess {
+impl<L: Link> Drop for MultiProcess<L> {
     fn drop(&mut self) {
         self.shutdown(Duration::from_secs(2));
-        // Ports, then the node, go before the domain lock removes the files.
-        self.seats.clear();
-        self.node = None;
     }
 }
 

@@ -76,10 +76,10 @@ impl Proc {
 
     /// Checks the protocol of its hello `m`.
     pub(crate) fn check_hello(&self, m: &MoveMsg) -> Result<(), ProcessError> {
-        shm::check_protocol(m.protocol).map_err(|source| ProcessError::Protocol {
+        peg_protocol::shm::check_protocol(m.protocol).map_err(|source| ProcessError::Protocol {
             role: self.role.clone(),
             cmd: self.cmd.clone(),
-            version: shm::version_str(&m.version),
+            version: peg_protocol::shm::version_str(&m.version),
             source,
         })
     }

@@ -1,14 +1,14 @@
 //! Restarts at a tick boundary: a dead, hung or replaced agent from its
 //! state after its last answer; a dead world with the last commit.
 
-use super::start::{same_terrain, world_terrain};
+use super::start::AttachFail;
 use super::*;
 
-impl MultiProcess {
+impl<L: Link> MultiProcess<L> {
     /// Restarts the agent of seat `i` from its last committed state
-    /// (`docs/processes.md`, "Restarts"): cleans up the dead process's
-    /// iceoryx2 resources, starts the same command line with `--resume`,
-    /// waits for its hello and sends it the state on `restore/<role>`.
+    /// (`docs/processes.md`, "Restarts"): frees what the dead process held
+    /// on the link, starts the same command line with `--resume`, waits
+    /// for its hello and sends it the state to continue from.
     /// `argv` replaces the command line (`peg ctl replace`). A fault
     /// (crash or hang) beyond the policy's limit is an error instead.
     ///
@@ -35,7 +35,7 @@ impl MultiProcess {
                 ));
             }
             // That restart happened (the process started), then failed.
-            let tick = self.status.lock().expect("status lock").tick + 1;
+            let tick = self.tick() + 1;
             self.events
                 .push(EventRecord::new(tick, role, kind, &cmd, &why));
             self.seats[i].crashes += 1;
@@ -81,27 +81,15 @@ impl MultiProcess {
                     .min(Duration::from_secs(5)),
             );
         }
-        // Make sure it is gone and reaped, then free its ports.
+        // Make sure it is gone and reaped, then free what it held.
         self.procs[old].kill();
-        if let Some(node) = &self.node {
-            let c = node.try_cleanup_dead_nodes();
-            tracing::debug!(
-                role,
-                cleanups = c.cleanups,
-                failed = c.failed_cleanups,
-                "dead nodes"
-            );
-        }
-        self.seats[i].restore = None;
-        let game = self.domain.game().to_string();
+        self.link.reset_seat(i);
+        self.seats[i].lost = None;
         if let Some(argv) = argv {
             self.seats[i].argv = argv;
         }
-        let argv = self.seats[i].argv.clone();
-        let cmd = argv.join(" ");
-        let new = self
-            .spawn(role, &argv, &["--game", &game, "--role", role, "--resume"])
-            .map_err(|e| e.to_string())?;
+        let cmd = self.seats[i].argv.join(" ");
+        let new = self.spawn_agent(i, true).map_err(|e| e.to_string())?;
         // The new process takes the old one's place.
         self.procs.swap_remove(old);
         self.status
@@ -112,68 +100,30 @@ impl MultiProcess {
         debug_assert_eq!(new, self.procs.len());
         let lost = |what: String| format!("the {role} process `{cmd}` (restarted): {what}");
         let deadline = Instant::now() + self.finish_timeout;
-        let mut hello = None;
-        {
-            let moves = &self.seats[i].moves;
-            let p = &mut self.procs[old];
-            let got = wait_for(
-                &self.wake,
-                deadline,
-                Duration::ZERO,
-                || {
-                    while let Ok(Some(m)) = moves.receive() {
-                        if m.kind == move_kind::HELLO {
-                            hello = Some(*m);
-                        }
-                    }
-                    hello.is_some()
-                },
-                || p.poll().is_some(),
-            )
-            .map_err(|e| lost(e.to_string()))?;
-            match got {
-                Waited::Ready => {}
-                Waited::TimedOut => {
-                    return Err(lost(format!(
-                        "did not attach within {} ms",
-                        self.finish_timeout.as_millis()
-                    )));
-                }
-                Waited::Stopped => {
-                    return match p.poll() {
-                        Some(st) => Ok(Some(st)),
-                        None => Err(lost("interrupted".into())),
-                    };
-                }
+        let m = match self.attach(i, deadline, false) {
+            Ok(m) => m,
+            Err(AttachFail::Exited(_, st)) => return Ok(Some(st)),
+            Err(AttachFail::TimedOut) => {
+                return Err(lost(format!(
+                    "did not attach within {} ms",
+                    self.finish_timeout.as_millis()
+                )));
             }
-        }
-        let m = hello.expect("ready means a hello");
-        shm::check_protocol(m.protocol).map_err(|e| lost(e.to_string()))?;
-        let s = &mut self.seats[i];
-        let bytes = s
+            Err(AttachFail::Stopped) => return Err(lost("interrupted".into())),
+            Err(AttachFail::Link(e)) => return Err(lost(e)),
+        };
+        peg_protocol::shm::check_protocol(m.protocol).map_err(|e| lost(e.to_string()))?;
+        let bytes = self.seats[i]
             .state
             .encode(&self.identity, role)
             .map_err(|e| lost(e.to_string()))?;
-        let node = self.node.as_ref().expect("a running game has its node");
-        let publisher = services::values(node, &self.domain, &shm::restore_service(role))
-            .map_err(|e| lost(e.to_string()))?
-            .publisher_builder()
-            .initial_max_slice_len(bytes.len())
-            .max_loaned_samples(1)
-            .create()
-            .map_err(|e| lost(format!("restore publisher: {e:?}")))?;
-        publisher
-            .loan_slice_uninit(bytes.len())
-            .map_err(|e| lost(format!("restore loan: {e:?}")))?
-            .write_from_slice(&bytes)
-            .send()
-            .map_err(|e| lost(format!("restore send: {e:?}")))?;
-        s.restore = Some(publisher);
-        s.missed_in_row = 0;
-        let _ = s.obs_ready.notify();
+        self.link
+            .send_bytes(i, Bytes::Restore, &bytes)
+            .map_err(lost)?;
+        self.seats[i].missed_in_row = 0;
         self.set_state(old, "running");
         tracing::info!(role, bytes = bytes.len(), "agent restarted from its state");
-        let tick = self.status.lock().expect("status lock").tick + 1;
+        let tick = self.tick() + 1;
         self.events
             .push(EventRecord::new(tick, role, kind, &cmd, why));
         Ok(None)
@@ -194,7 +144,7 @@ impl MultiProcess {
             match self.restart_world_once(&why) {
                 Ok(()) => return Ok(()),
                 Err(ProcessError::Exited { cmd, status, .. }) => {
-                    let tick = self.status.lock().expect("status lock").tick + 1;
+                    let tick = self.tick() + 1;
                     self.events.push(EventRecord::new(
                         tick,
                         "world",
@@ -219,17 +169,14 @@ impl MultiProcess {
 
     /// One restart of the world ([`MultiProcess::restart_world`]).
     pub(super) fn restart_world_once(&mut self, why: &str) -> Result<(), ProcessError> {
-        self.world_restarts += 1;
-        tracing::warn!(why, restarts = self.world_restarts, "restarting the world");
+        let Some(w) = &mut self.world else {
+            return Ok(());
+        };
+        w.restarts += 1;
+        tracing::warn!(why, restarts = w.restarts, "restarting the world");
+        let (argv, args) = (w.argv.clone(), w.args.clone());
         self.procs[0].kill();
-        let node = self.node.as_ref().expect("a running game has its node");
-        node.try_cleanup_dead_nodes();
-        let terrain_sub = services::terrain(node, &self.domain)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| iox("terrain subscriber")(&e))?;
-        let argv = self.world_argv.clone();
-        let args: Vec<String> = self.world_args.clone();
+        self.link.expect_world()?;
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let new = self.spawn("world", &argv, &args)?;
         self.procs.swap_remove(0);
@@ -241,19 +188,12 @@ impl MultiProcess {
         debug_assert_eq!(new, self.procs.len());
         // Only the world is watched: an agent that dies meanwhile is
         // restarted when it is next asked, not taken for the world's fault.
-        let header = world_terrain(
-            &self.wake,
-            &mut self.procs[..1],
-            Instant::now() + self.finish_timeout,
-            self.finish_timeout,
-            &terrain_sub,
-        )?;
-        same_terrain(header.digest_str(), &self.digest)?;
-        if let Some(st) = self.last_commit {
-            self.send_commit(st);
+        let timeout = self.finish_timeout;
+        self.world_ready(Instant::now() + timeout, timeout, false)?;
+        if let Some(st) = self.world.as_ref().and_then(|w| w.last_commit) {
+            self.link.commit(st);
         }
-        self.set_state(0, "running");
-        let tick = self.status.lock().expect("status lock").tick + 1;
+        let tick = self.tick() + 1;
         let cmd = argv.join(" ");
         self.events.push(EventRecord::new(
             tick,

@@ -1,12 +1,13 @@
-//! Starting a multi-process game (claim the domain, write the scenario, start
-//! the world and check its terrain, attach each agent) and stopping it.
+//! Starting a multi-process game (open the link, start the world and check
+//! its terrain, attach each agent) and stopping it.
 
 use super::*;
 
-impl MultiProcess {
-    /// Starts the world and the scenario's agents and waits until all are
-    /// attached (see the module doc). `terrain` is the supervisor's own
-    /// build of the scenario's terrain, for the digest check.
+impl MultiProcess<ShmLink> {
+    /// Starts the world and the scenario's agents over iceoryx2 and waits
+    /// until all are attached (see the module doc). `terrain` is the
+    /// supervisor's own build of the scenario's terrain, for the digest
+    /// check.
     pub fn start(
         scenario: &Scenario,
         terrain: &Terrain,
@@ -14,7 +15,16 @@ impl MultiProcess {
     ) -> Result<MultiProcess, ProcessError> {
         MultiProcess::start_with(scenario, terrain, launch, &[])
     }
+}
 
+impl MultiProcess<UdsLink> {
+    /// The socket folder of this game.
+    pub fn socket_dir(&self) -> &Path {
+        self.link.socket_dir()
+    }
+}
+
+impl<L: Link> MultiProcess<L> {
     pub(super) fn spawn(
         &mut self,
         role: &str,
@@ -35,47 +45,120 @@ impl MultiProcess {
             });
         Ok(self.procs.len() - 1)
     }
+
+    /// Starts seat `i`'s agent (`--resume`: a restart) and returns its
+    /// index in `procs`.
+    pub(super) fn spawn_agent(&mut self, i: usize, resume: bool) -> Result<usize, ProcessError> {
+        let s = &self.seats[i];
+        let (role, argv) = (s.role.name(), s.argv.clone());
+        let mut extra = vec!["--game", &self.game, "--role", role];
+        extra.extend(s.link_args.iter().map(String::as_str));
+        if resume {
+            extra.push("--resume");
+        }
+        let extra: Vec<String> = extra.into_iter().map(String::from).collect();
+        let extra: Vec<&str> = extra.iter().map(String::as_str).collect();
+        self.spawn(role, &argv, &extra)
+    }
+
+    /// Connects seat `i`'s new process and waits for its hello (one
+    /// [`MoveMsg`] of kind HELLO; with `strict`, any other message first is
+    /// taken for it, so that its protocol check names the version). Fails
+    /// when its process (or, at the start, any other: `watch_all`) exits
+    /// first, the deadline passes, or a stop signal comes: the process that
+    /// exited is named by its index in `procs`.
+    pub(super) fn attach(
+        &mut self,
+        i: usize,
+        deadline: Instant,
+        watch_all: bool,
+    ) -> Result<MoveMsg, AttachFail> {
+        let own = self.seats[i].proc;
+        let mut dead = None;
+        let procs = &mut self.procs;
+        let mut give_up = || {
+            for (p, proc) in procs.iter_mut().enumerate() {
+                if (watch_all || p == own)
+                    && let Some(st) = proc.poll()
+                {
+                    dead = Some((p, st));
+                    return true;
+                }
+            }
+            false
+        };
+        let waited = self
+            .link
+            .connect(i, deadline, &mut give_up)
+            .map_err(AttachFail::Link)?;
+        if waited != Waited::Ready {
+            return Err(AttachFail::from_wait(waited, dead));
+        }
+        let mut hello = None;
+        let mut bad = None;
+        let ready = |link: &mut L| {
+            loop {
+                match link.receive(i) {
+                    Ok(Some(Inbound::Move(m))) if m.kind == move_kind::HELLO => hello = Some(m),
+                    Ok(Some(other)) => bad = Some(format!("expected a hello, got {other:?}")),
+                    Ok(None) => break,
+                    Err(e) => {
+                        bad = Some(e);
+                        break;
+                    }
+                }
+            }
+            hello.is_some() || (watch_all && bad.is_some())
+        };
+        let waited = wait_until(
+            &mut self.link,
+            &[i],
+            deadline,
+            Duration::ZERO,
+            peg_ipc::WAIT_SLICE,
+            ready,
+            give_up,
+        )
+        .map_err(AttachFail::Link)?;
+        match (waited, hello, bad) {
+            (Waited::Ready, Some(m), _) => Ok(m),
+            (Waited::Ready, None, Some(why)) => Err(AttachFail::Link(why)),
+            (waited, _, _) => Err(AttachFail::from_wait(waited, dead)),
+        }
+    }
+}
+
+/// Why an attach failed.
+pub(super) enum AttachFail {
+    TimedOut,
+    /// Process `procs[.0]` exited first.
+    Exited(usize, ExitStatus),
+    Stopped,
+    Link(String),
+}
+
+impl AttachFail {
+    fn from_wait(w: Waited, dead: Option<(usize, ExitStatus)>) -> AttachFail {
+        match (w, dead) {
+            (_, Some((p, st))) => AttachFail::Exited(p, st),
+            (Waited::TimedOut, None) => AttachFail::TimedOut,
+            _ => AttachFail::Stopped,
+        }
+    }
 }
 
 /// `start_with` is [`MultiProcess::start`] for a learning game: each role
 /// in `learners` starts from those values, the others from new ones.
-impl ProcessHost for MultiProcess {
+impl<L: Link> ProcessHost for MultiProcess<L> {
     fn start_with(
         scenario: &Scenario,
         terrain: &Terrain,
         launch: &Launch,
         learners: &[(AgentRole, Learner)],
-    ) -> Result<MultiProcess, ProcessError> {
+    ) -> Result<MultiProcess<L>, ProcessError> {
         let t0 = Instant::now();
-        let domain = Domain::under(&launch.game, &launch.base)?;
-        for g in peg_ipc::clean_stale_games(&launch.base) {
-            tracing::info!(game = %g, "cleaned up after a killed game");
-        }
-        let lock = domain.claim()?;
-        let scenario_path = domain.root().join("scenario.toml");
-        std::fs::write(&scenario_path, portable(scenario).to_toml()).map_err(|source| {
-            ProcessError::Io {
-                path: scenario_path.clone(),
-                source,
-            }
-        })?;
-        let node = domain.node("supervisor")?;
-        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
-            .listener_builder()
-            .create()
-            .map_err(|e| iox("supervisor listener")(&e))?;
-        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| iox("world notifier")(&e))?;
-        let commit = services::commit(&node, &domain)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| iox("commit publisher")(&e))?;
-        let terrain_sub = services::terrain(&node, &domain)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| iox("terrain subscriber")(&e))?;
+        let ours = terrain.view().digest();
+        let link = L::open(launch, &portable(scenario).to_toml(), terrain)?;
         let agents = transport::game_agents(scenario)?;
         let status = Arc::new(Mutex::new(Status {
             game: launch.game.clone(),
@@ -87,12 +170,9 @@ impl ProcessHost for MultiProcess {
             }],
         }));
         let requests = Arc::new(Mutex::new(Vec::new()));
-        let ctl = CtlServer::start(&domain.ctl_socket(), status.clone(), requests.clone())?;
+        let ctl = CtlServer::start(&link.ctl_socket(), status.clone(), requests.clone())?;
         let mut host = MultiProcess {
             seats: Vec::new(),
-            wake,
-            world,
-            commit,
             procs: Vec::new(),
             status,
             ctl: Some(ctl),
@@ -100,185 +180,82 @@ impl ProcessHost for MultiProcess {
             deadline: launch.deadline,
             spin: launch.spin,
             stats: TurnStats::default(),
-            identity: String::new(),
+            identity: if scenario.mode.learns() {
+                learning::identity(scenario, &ours)
+            } else {
+                String::new()
+            },
             finish_timeout: launch.attach_timeout,
             restart: launch.restart,
             requests,
             events: Vec::new(),
-            world_argv: launch.commands.world.clone(),
-            world_args: Vec::new(),
-            digest: String::new(),
-            last_commit: None,
-            world_restarts: 0,
-            node: None,
-            domain,
-            _lock: lock,
+            world: None,
+            game: launch.game.clone(),
+            link,
         };
-
-        // The terrain is built once per game: the world loads the layers
-        // built here (a file beside the scenario, on tmpfs) instead of
-        // building them again, which at 3000 x 3000 doubled the start-up
-        // (the two builds ran one after the other). A restarted world
-        // loads the same file. Then the world, and right after it the
-        // agents, which attach while the world publishes.
-        let ours = terrain.view().digest();
-        host.digest = ours.clone();
-        let layers_path = host.domain.root().join("terrain.bin");
-        let mut layers = vec![0u8; shm::terrain_len(terrain.view().heights().len(), 0)];
-        shm::write_terrain(terrain.view(), "", &mut layers);
-        std::fs::write(&layers_path, &layers).map_err(|source| ProcessError::Io {
-            path: layers_path.clone(),
-            source,
-        })?;
-        drop(layers);
-        let scenario_arg = scenario_path.display().to_string();
-        let layers_arg = layers_path.display().to_string();
-        host.world_args = [
-            "--game",
-            &launch.game,
-            "--scenario",
-            &scenario_arg,
-            "--terrain",
-            &layers_arg,
-            "--digest",
-            &ours,
-        ]
-        .map(String::from)
-        .to_vec();
-        let world_args = host.world_args.clone();
-        let world_args: Vec<&str> = world_args.iter().map(String::as_str).collect();
-        host.spawn("world", &launch.commands.world, &world_args)?;
-        let attach_deadline = Instant::now() + launch.attach_timeout;
-        if scenario.mode.learns() {
-            host.identity = learning::identity(scenario, &ours);
+        // The world, and right after it the agents, which attach while
+        // the world publishes.
+        if L::WORLD {
+            host.link.expect_world()?;
+            let args = host.link.world_args();
+            let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+            host.spawn("world", &launch.commands.world, &argv)?;
+            host.world = Some(World {
+                argv: launch.commands.world.clone(),
+                args,
+                digest: ours.clone(),
+                last_commit: None,
+                restarts: 0,
+            });
         }
-
+        let attach_deadline = Instant::now() + launch.attach_timeout;
         for a in &agents {
             let role = a.role.name();
-            let obs = services::obs(&node, &host.domain, role)?
-                .publisher_builder()
-                .create()
-                .map_err(|e| iox("observation publisher")(&e))?;
-            let obs_ready = services::event(&node, &host.domain, &shm::obs_service(role))?
-                .notifier_builder()
-                .create()
-                .map_err(|e| iox("observation notifier")(&e))?;
-            let moves = services::moves(&node, &host.domain, role)?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("move subscriber")(&e))?;
-            let mut start_learner = None;
-            let learn = match transport::start_values(scenario, a.role, learners, &host.identity)? {
-                Some((rates, learner, start)) => {
-                    start_learner = Some(learner);
+            let start = transport::start_values(scenario, a.role, learners, &host.identity)?;
+            let link_args = host.link.open_seat(role, start.is_some())?;
+            let (learn, start_learner) = match start {
+                Some((rates, learner, start)) => (
                     Some(LearnSeat {
-                        values: services::values(&node, &host.domain, &shm::values_service(role))?
-                            .publisher_builder()
-                            .initial_max_slice_len(start.len())
-                            .max_loaned_samples(1)
-                            .create()
-                            .map_err(|e| iox("values publisher")(&e))?,
-                        learned: services::values(
-                            &node,
-                            &host.domain,
-                            &shm::learned_service(role),
-                        )?
-                        .subscriber_builder()
-                        .create()
-                        .map_err(|e| iox("learned subscriber")(&e))?,
                         rates,
                         start,
                         received: None,
                         done: None,
-                    })
-                }
-                None => None,
+                    }),
+                    Some(learner),
+                ),
+                None => (None, None),
             };
-            let proc = host.spawn(
-                role,
-                launch.commands.agent(a.role),
-                &["--game", &launch.game, "--role", role],
-            )?;
             host.seats.push(Seat {
                 role: a.role,
-                obs,
-                obs_ready,
-                moves,
-                proc,
+                proc: usize::MAX,
                 timing: Timing::default(),
                 answer: None,
                 learn,
                 argv: launch.commands.agent(a.role).to_vec(),
+                link_args,
                 state: AgentState::initial(start_learner),
                 sent: std::collections::VecDeque::with_capacity(SENT_KEPT),
                 refused: None,
+                lost: None,
                 late: Vec::new(),
                 missed_in_row: 0,
                 restarts: 0,
                 crashes: 0,
-                restore: None,
             });
+            let i = host.seats.len() - 1;
+            host.seats[i].proc = host.spawn_agent(i, false)?;
         }
-        // The world's terrain, checked; then the agents' hellos.
-        let header = world_terrain(
-            &host.wake,
-            &mut host.procs,
-            attach_deadline,
-            launch.attach_timeout,
-            &terrain_sub,
-        )?;
-        drop(terrain_sub);
-        shm::check_protocol(header.protocol)?;
-        same_terrain(header.digest_str(), &ours)?;
-        host.set_state(0, "running");
+        if L::WORLD {
+            host.world_ready(attach_deadline, launch.attach_timeout, true)?;
+        }
         host.stats.world_ready = t0.elapsed();
         for i in 0..host.seats.len() {
-            let proc = host.seats[i].proc;
-            let mut hello = None;
-            let moves = &host.seats[i].moves;
-            let mut bad = None;
-            let ready = || {
-                while let Ok(Some(m)) = moves.receive() {
-                    if m.kind == move_kind::HELLO {
-                        hello = Some(*m);
-                    } else {
-                        bad = Some(*m);
-                    }
-                }
-                hello.is_some() || bad.is_some()
-            };
-            wait_attach(
-                &host.wake,
-                &mut host.procs,
-                proc,
-                attach_deadline,
-                launch.attach_timeout,
-                ready,
-            )?;
-            let m = hello.or(bad).expect("ready means a message");
-            host.procs[proc].check_hello(&m)?;
-            host.stats
-                .attach
-                .push((host.seats[i].role, Duration::from_nanos(m.decision_ns)));
-            let seat = &host.seats[i];
-            if let Some(l) = &seat.learn {
-                // Its start values, before its first observation.
-                l.values
-                    .loan_slice_uninit(l.start.len())
-                    .map_err(|e| iox("values loan")(&e))?
-                    .write_from_slice(&l.start)
-                    .send()
-                    .map_err(|e| iox("values send")(&e))?;
-                seat.obs_ready
-                    .notify()
-                    .map_err(|e| iox("observation notify")(&e))?;
-            }
-            host.set_state(proc, "running");
+            host.attach_first(i, attach_deadline, launch.attach_timeout)?;
         }
         host.set_state_supervisor("running");
-        host.node = Some(node);
         host.stats.started = t0.elapsed();
         tracing::debug!(
+            transport = L::NAME,
             world_ms = host.stats.world_ready.as_secs_f64() * 1e3,
             all_ms = host.stats.started.as_secs_f64() * 1e3,
             "processes started"
@@ -302,13 +279,15 @@ impl ProcessHost for MultiProcess {
     /// Stops every process: a stop message first, SIGKILL after `grace`;
     /// every child is reaped.
     fn shutdown(&mut self, grace: Duration) {
-        for s in &self.seats {
-            let _ = s.obs.send_copy(wire::stop_msg());
-            let _ = s.obs_ready.notify();
+        if self.ctl.is_none() {
+            return;
         }
-        let _ = self
-            .world
-            .notify_with_custom_event_id(EventId::new(world_event::STOP));
+        for i in 0..self.seats.len() {
+            if self.seats[i].lost.is_none() {
+                let _ = self.link.send(i, &wire::stop_msg());
+            }
+        }
+        self.link.stop_world();
         // A child still attaching listens to no stop message: SIGTERM
         // stops it at its next wait slice.
         let starting: Vec<bool> = {
@@ -344,62 +323,122 @@ impl ProcessHost for MultiProcess {
     }
 }
 
-/// Waits until `ready`, failing when process `proc` (or any other)
-/// exits first, the deadline passes, or a stop signal comes.
-pub(super) fn wait_attach(
-    wake: &Listener<ipc::Service>,
-    procs: &mut [Proc],
-    proc: usize,
-    deadline: Instant,
-    timeout: Duration,
-    ready: impl FnMut() -> bool,
-) -> Result<(), ProcessError> {
-    let mut dead = None;
-    let got = wait_for(wake, deadline, Duration::ZERO, ready, || {
-        for (i, p) in procs.iter_mut().enumerate() {
-            if let Some(st) = p.poll() {
-                dead = Some((i, st));
-                return true;
+impl<L: Link> MultiProcess<L> {
+    /// At the start: attaches seat `i`'s first process, checks its hello
+    /// and sends it its start values (learning modes).
+    fn attach_first(
+        &mut self,
+        i: usize,
+        deadline: Instant,
+        timeout: Duration,
+    ) -> Result<(), ProcessError> {
+        let proc = self.seats[i].proc;
+        let m = match self.attach(i, deadline, true) {
+            Ok(m) => m,
+            Err(AttachFail::TimedOut) => return Err(self.procs[proc].attach_timeout(timeout)),
+            Err(AttachFail::Exited(p, st)) => return Err(self.procs[p].exited_early(st)),
+            Err(AttachFail::Stopped) => return Err(ProcessError::Interrupted),
+            Err(AttachFail::Link(why)) => {
+                // A closed socket is normally a process that exited.
+                let until = Instant::now() + Duration::from_millis(200);
+                while self.procs[proc].poll().is_none() && Instant::now() < until {
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                let p = &self.procs[proc];
+                if let Some(st) = p.exited {
+                    return Err(p.exited_early(st));
+                }
+                return Err(ProcessError::Io {
+                    path: self.link.ctl_socket().with_file_name(""),
+                    source: std::io::Error::other(format!(
+                        "the {} process `{}`: {why}",
+                        p.role, p.cmd
+                    )),
+                });
             }
+        };
+        self.procs[proc].check_hello(&m)?;
+        self.stats
+            .attach
+            .push((self.seats[i].role, Duration::from_nanos(m.decision_ns)));
+        if let Some(l) = &self.seats[i].learn {
+            // Its start values, before its first observation.
+            let start = l.start.clone();
+            self.link
+                .send_bytes(i, Bytes::Values, &start)
+                .map_err(|e| ProcessError::Io {
+                    path: self.link.ctl_socket().with_file_name(""),
+                    source: std::io::Error::other(format!("start values: {e}")),
+                })?;
         }
-        false
-    })?;
-    match got {
-        Waited::Ready => Ok(()),
-        Waited::TimedOut => Err(procs[proc].attach_timeout(timeout)),
-        Waited::Stopped => match dead {
-            Some((i, st)) => Err(procs[i].exited_early(st)),
-            None => Err(ProcessError::Interrupted),
-        },
+        self.set_state(proc, "running");
+        Ok(())
     }
-}
 
-/// Waits for the world's terrain sample on `sub` (the world is process 0)
-/// and returns its header.
-pub(super) fn world_terrain(
-    wake: &Listener<ipc::Service>,
-    procs: &mut [Proc],
-    deadline: Instant,
-    timeout: Duration,
-    sub: &Subscriber<ipc::Service, [u8], TerrainHeader>,
-) -> Result<TerrainHeader, ProcessError> {
-    wait_attach(wake, procs, 0, deadline, timeout, || {
-        sub.has_samples().unwrap_or(false)
-    })?;
-    let sample = sub
-        .receive()
-        .map_err(|e| iox("terrain receive")(&e))?
-        .expect("has_samples said so");
-    Ok(*sample.user_header())
-}
-
-/// The world's terrain digest `theirs` is the supervisor's own, `ours`.
-pub(super) fn same_terrain(theirs: &str, ours: &str) -> Result<(), ProcessError> {
-    if theirs != ours {
-        return Err(ProcessError::TerrainMismatch {
-            world: theirs.to_string(),
-            ours: ours.to_string(),
-        });
+    /// Waits for the world's terrain (the world is process 0) and checks
+    /// its digest against the supervisor's own; `watch_all`: any process
+    /// that exits first fails the wait, else only the world.
+    pub(super) fn world_ready(
+        &mut self,
+        deadline: Instant,
+        timeout: Duration,
+        watch_all: bool,
+    ) -> Result<(), ProcessError> {
+        let mut digest = None;
+        let mut failed = None;
+        let mut dead = None;
+        let procs = &mut self.procs;
+        let waited = wait_until(
+            &mut self.link,
+            &[],
+            deadline,
+            Duration::ZERO,
+            peg_ipc::WAIT_SLICE,
+            |link: &mut L| match link.world_digest() {
+                Ok(Some(d)) => {
+                    digest = Some(d);
+                    true
+                }
+                Ok(None) => false,
+                Err(e) => {
+                    failed = Some(e);
+                    true
+                }
+            },
+            || {
+                let n = if watch_all { procs.len() } else { 1 };
+                for (p, proc) in procs.iter_mut().enumerate().take(n) {
+                    if let Some(st) = proc.poll() {
+                        dead = Some((p, st));
+                        return true;
+                    }
+                }
+                false
+            },
+        )
+        .map_err(|e| ProcessError::Ipc(IpcError::iox("event wait", e)))?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        match (waited, digest, dead) {
+            (Waited::Ready, Some(theirs), _) => {
+                let ours = self
+                    .world
+                    .as_ref()
+                    .map(|w| w.digest.clone())
+                    .unwrap_or_default();
+                if theirs != ours {
+                    return Err(ProcessError::TerrainMismatch {
+                        world: theirs,
+                        ours,
+                    });
+                }
+                self.set_state(0, "running");
+                Ok(())
+            }
+            (_, _, Some((p, st))) => Err(self.procs[p].exited_early(st)),
+            (Waited::TimedOut, _, _) => Err(self.procs[0].attach_timeout(timeout)),
+            _ => Err(ProcessError::Interrupted),
+        }
     }
-    Ok(())
 }

@@ -4,19 +4,10 @@
 
 use super::*;
 
-impl MultiProcess {
-    /// Hands a committed state to the world. The world is off the turn's
-    /// critical path: a failed commit is logged, never fatal to the game.
-    pub(super) fn send_commit(&self, st: GameState) {
-        if let Err(e) = self.commit.send_copy(st) {
-            tracing::warn!(error = ?e, "commit not sent to the world");
-        } else {
-            let _ = self
-                .world
-                .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
-        }
-    }
+/// One turn's answers, as `decide_all` returns them.
+type Answers = Vec<Result<Proposal, PlayerFault>>;
 
+impl<L: Link> MultiProcess<L> {
     pub(super) fn set_state(&self, proc: usize, state: &str) {
         if let Some(p) = self
             .status
@@ -33,46 +24,231 @@ impl MultiProcess {
         self.status.lock().expect("status lock").processes[0].state = state.to_string();
     }
 
-    /// Waits until every learning agent's learned values are in (kept in
-    /// its seat), one of them exits first, or `deadline` passes.
-    pub(super) fn wait_learned(&mut self, deadline: Instant) -> Result<Waited, IpcError> {
-        let learning: Vec<usize> = self
-            .seats
-            .iter()
-            .filter(|s| s.learn.as_ref().is_some_and(|l| l.received.is_none()))
-            .map(|s| s.proc)
-            .collect();
+    /// The tick of the last commit.
+    pub(super) fn tick(&self) -> u32 {
+        self.status.lock().expect("status lock").tick
+    }
+
+    /// Why seat `i` (not answering) is dead, if it is: its process
+    /// exited, or its link was lost (then its exit status once it is
+    /// reaped, waiting up to 200 ms for it).
+    pub(super) fn dead(&mut self, i: usize) -> Option<String> {
+        let s = &self.seats[i];
+        let p = &mut self.procs[s.proc];
+        if let Some(st) = p.poll() {
+            return Some(format!("exited ({st})"));
+        }
+        let why = s.lost.clone()?;
+        let until = Instant::now() + Duration::from_millis(200);
+        while p.poll().is_none() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Some(match p.exited {
+            Some(st) => format!("exited ({st})"),
+            None => why,
+        })
+    }
+
+    /// Waits until the seats `idx` have all answered `seq`, one of them
+    /// dies or `deadline` passes; late answers to earlier ticks only
+    /// update the state copies.
+    fn wait_answers(
+        &mut self,
+        idx: &[usize],
+        seq: u64,
+        deadline: Instant,
+    ) -> Result<Waited, String> {
         let seats = &mut self.seats;
         let procs = &mut self.procs;
-        let ready = || {
+        // The processes of the seats still to answer (bits by index in
+        // `procs`): only their deaths end the wait. An agent that
+        // answered and then died is restarted when it is next asked; it
+        // must not cut the others' turn short.
+        let waiting = std::cell::Cell::new(u64::MAX);
+        let lost = std::cell::Cell::new(false);
+        let ready = |link: &mut L| {
             let mut all = true;
-            for s in seats.iter_mut() {
-                if let Some(l) = &mut s.learn {
-                    while let Ok(Some(b)) = l.learned.receive() {
-                        l.received = Some(b.payload().to_vec());
-                    }
-                    all &= l.received.is_some();
+            let mut mask = 0u64;
+            for &i in idx {
+                seats[i].drain(link, i, seq);
+                if !seats[i].answered() {
+                    all = false;
+                    mask |= 1u64 << (seats[i].proc % 64);
+                    lost.set(lost.get() || seats[i].lost.is_some());
                 }
+            }
+            waiting.set(mask);
+            all
+        };
+        let give_up = || {
+            let mask = waiting.get();
+            lost.get()
+                || procs
+                    .iter_mut()
+                    .enumerate()
+                    .any(|(p, proc)| mask & (1u64 << (p % 64)) != 0 && proc.poll().is_some())
+        };
+        wait_until(
+            &mut self.link,
+            idx,
+            deadline,
+            self.spin,
+            DEATH_POLL,
+            ready,
+            give_up,
+        )
+    }
+
+    /// Restarts the seats `idx` that died without answering (from their
+    /// last committed state) and asks them `asks` again; `Some` of them
+    /// with the time each death was noticed, `None` when none died.
+    fn restart_dead(
+        &mut self,
+        idx: &[usize],
+        asks: &[(AgentRole, Observation)],
+        seq: u64,
+    ) -> Result<Option<Vec<(usize, Instant)>>, String> {
+        let mut dead = Vec::new();
+        for (k, &i) in idx.iter().enumerate() {
+            self.seats[i].drain(&mut self.link, i, seq);
+            if !self.seats[i].answered()
+                && let Some(why) = self.dead(i)
+            {
+                dead.push((k, i, why));
+            }
+        }
+        if dead.is_empty() {
+            return Ok(None);
+        }
+        let mut noticed = Vec::new();
+        for (k, i, why) in dead {
+            let at = self.procs[self.seats[i].proc].exited_at;
+            noticed.push((i, at.unwrap_or_else(Instant::now)));
+            self.seats[i].crashes += 1;
+            self.restart(i, &why, EventKind::CrashRestart, None)?;
+            self.link
+                .send(i, &wire::obs_msg(&asks[k].1, seq))
+                .map_err(|e| format!("observation not sent after the restart: {e}"))?;
+        }
+        Ok(Some(noticed))
+    }
+
+    /// The answer of seat `i` to this turn once the wait is over; `hung`
+    /// gets it if it missed its `--max-missed`-th deadline in a row.
+    fn collect(
+        &mut self,
+        i: usize,
+        seq: u64,
+        waited: &Result<Waited, String>,
+        slowest: &mut u64,
+        hung: &mut Vec<usize>,
+    ) -> Result<Proposal, PlayerFault> {
+        let s = &mut self.seats[i];
+        match (s.answer.take(), s.refused.take()) {
+            (_, Some(why)) => {
+                s.missed_in_row = 0;
+                Err(PlayerFault::Refused(why))
+            }
+            (Some(m), None) => match transport::proposal(&m, &mut s.timing, slowest) {
+                Ok(p) => {
+                    s.missed_in_row = 0;
+                    Ok(p)
+                }
+                // `drain` keeps readable answers only.
+                Err(_) => Err(PlayerFault::Refused(Rejection::Malformed)),
+            },
+            (None, None) => {
+                let p = &mut self.procs[s.proc];
+                if let Some(st) = p.poll() {
+                    // It died after the wait looked: it stays this tick
+                    // and is restarted when it is next asked.
+                    tracing::warn!(role = s.role.name(), seq, status = %st, "died at the deadline");
+                    Err(PlayerFault::Missed)
+                } else if s.lost.is_some() {
+                    tracing::warn!(role = s.role.name(), seq, "lost at the deadline");
+                    Err(PlayerFault::Missed)
+                } else if peg_ipc::stop_requested() {
+                    Err(PlayerFault::Lost("interrupted".into()))
+                } else if let Err(e) = waited {
+                    Err(PlayerFault::Lost(format!("wait failed: {e}")))
+                } else {
+                    s.missed_in_row += 1;
+                    tracing::warn!(
+                        role = s.role.name(),
+                        seq,
+                        in_a_row = s.missed_in_row,
+                        "missed the deadline"
+                    );
+                    if self.restart.max_missed > 0 && s.missed_in_row >= self.restart.max_missed {
+                        hung.push(i);
+                    }
+                    Err(PlayerFault::Missed)
+                }
+            }
+        }
+    }
+
+    /// Waits until every learning agent's learned values are in (kept in
+    /// its seat), one of them dies first, or `deadline` passes.
+    fn wait_learned(&mut self, deadline: Instant) -> Result<Waited, String> {
+        let learning: Vec<usize> = (0..self.seats.len())
+            .filter(|&i| {
+                self.seats[i]
+                    .learn
+                    .as_ref()
+                    .is_some_and(|l| l.received.is_none())
+            })
+            .collect();
+        let their: Vec<usize> = learning.iter().map(|&i| self.seats[i].proc).collect();
+        let seats = &mut self.seats;
+        let procs = &mut self.procs;
+        let lost = std::cell::Cell::new(false);
+        let ready = |link: &mut L| {
+            let mut all = true;
+            for &i in &learning {
+                let s = &mut seats[i];
+                while s.lost.is_none() {
+                    match link.receive(i) {
+                        Ok(Some(Inbound::Learned(b))) => {
+                            if let Some(l) = &mut s.learn {
+                                l.received = Some(b);
+                            }
+                        }
+                        // Late answers to the last turns.
+                        Ok(Some(_)) => {}
+                        Ok(None) => break,
+                        Err(why) => s.lost = Some(why),
+                    }
+                }
+                let got = s.learn.as_ref().is_some_and(|l| l.received.is_some());
+                lost.set(lost.get() || (!got && s.lost.is_some()));
+                all &= got;
             }
             all
         };
-        let give_up = || learning.iter().any(|&p| procs[p].poll().is_some());
-        wait_for(&self.wake, deadline, self.spin, ready, give_up)
+        let give_up = || lost.get() || their.iter().any(|&p| procs[p].poll().is_some());
+        let slice = peg_ipc::WAIT_SLICE;
+        wait_until(
+            &mut self.link,
+            &learning,
+            deadline,
+            self.spin,
+            slice,
+            ready,
+            give_up,
+        )
     }
 }
 
-impl Players for MultiProcess {
+impl<L: Link> Players for MultiProcess<L> {
     fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
         self.decide_all(&[(role, *obs)])
             .pop()
             .unwrap_or_else(|| Err(PlayerFault::Lost("no answer".into())))
     }
 
-    fn decide_all(
-        &mut self,
-        asks: &[(AgentRole, Observation)],
-    ) -> Vec<Result<Proposal, PlayerFault>> {
-        let lost = |why: String| -> Vec<Result<Proposal, PlayerFault>> {
+    fn decide_all(&mut self, asks: &[(AgentRole, Observation)]) -> Answers {
+        let lost = |why: String| -> Answers {
             asks.iter()
                 .map(|_| Err(PlayerFault::Lost(why.clone())))
                 .collect()
@@ -95,93 +271,31 @@ impl Players for MultiProcess {
                 s.sent.pop_front();
             }
             s.sent.push_back((seq, obs.tick, obs.position));
-            if let Err(e) = s
-                .obs
-                .send_copy(wire::obs_msg(obs, seq))
-                .map(|_| s.obs_ready.notify())
+            if s.lost.is_none()
+                && let Err(e) = self.link.send(i, &wire::obs_msg(obs, seq))
             {
-                return lost(format!("observation not sent: {e:?}"));
+                // Lost: restarted below, as a dead agent is.
+                self.seats[i].lost = Some(e);
             }
             idx.push(i);
         }
         let mut restarted = false;
         let mut recovering: Vec<(usize, Instant)> = Vec::new();
         let waited = loop {
-            let seats = &mut self.seats;
-            let procs = &mut self.procs;
-            // The processes of the seats still to answer (bits by index in
-            // `procs`): only their deaths end the wait. An agent that
-            // answered and then died is restarted when it is next asked;
-            // it must not cut the others' turn short.
-            let waiting = std::cell::Cell::new(u64::MAX);
-            let ready = || {
-                let mut all = true;
-                let mut mask = 0u64;
-                for &i in &idx {
-                    // Late answers to earlier ticks only update the state copy.
-                    seats[i].drain(seq);
-                    if !seats[i].answered() {
-                        all = false;
-                        mask |= 1u64 << (seats[i].proc % 64);
-                    }
-                }
-                waiting.set(mask);
-                all
-            };
-            let give_up = || {
-                let mask = waiting.get();
-                procs
-                    .iter_mut()
-                    .enumerate()
-                    .any(|(p, proc)| mask & (1u64 << (p % 64)) != 0 && proc.poll().is_some())
-            };
-            let waited = peg_ipc::wait_for_sliced(
-                &self.wake,
-                sent + self.deadline,
-                self.spin,
-                DEATH_POLL,
-                ready,
-                give_up,
-            );
+            let waited = self.wait_answers(&idx, seq, sent + self.deadline);
             if waited.is_err() || peg_ipc::stop_requested() {
                 break waited;
             }
             // An agent that died without answering is restarted from its
             // last committed state and asked again (a fresh deadline).
-            let mut dead = Vec::new();
-            for (k, &i) in idx.iter().enumerate() {
-                let s = &mut self.seats[i];
-                s.drain(seq);
-                if !s.answered()
-                    && let Some(st) = self.procs[s.proc].poll()
-                {
-                    dead.push((k, i, st));
-                }
-            }
-            if dead.is_empty() {
-                break waited;
-            }
-            for (k, i, st) in dead {
-                let noticed = self.procs[self.seats[i].proc].exited_at;
-                recovering.push((i, noticed.unwrap_or_else(Instant::now)));
-                self.seats[i].crashes += 1;
-                let why = format!("exited ({st})");
-                if let Err(e) = self.restart(i, &why, EventKind::CrashRestart, None) {
-                    return lost(e);
-                }
-                let s = &mut self.seats[i];
-                if let Err(e) = s
-                    .obs
-                    .send_copy(wire::obs_msg(&asks[k].1, seq))
-                    .map(|_| s.obs_ready.notify())
-                {
-                    return lost(format!("observation not sent after the restart: {e:?}"));
-                }
+            match self.restart_dead(&idx, asks, seq) {
+                Ok(None) => break waited,
+                Ok(Some(noticed)) => recovering.extend(noticed),
+                Err(e) => return lost(e),
             }
             restarted = true;
             sent = Instant::now();
         };
-        let all_in_time = !restarted;
         let turn = sent.elapsed();
         for (i, noticed) in recovering {
             if self.seats[i].answer.is_some() {
@@ -189,55 +303,11 @@ impl Players for MultiProcess {
             }
         }
         let mut slowest = 0u64;
-        let mut all_in = true;
         let mut hung = Vec::new();
-        let mut out = Vec::with_capacity(idx.len());
-        for &i in &idx {
-            let s = &mut self.seats[i];
-            let answer = match (s.answer.take(), s.refused.take()) {
-                (_, Some(why)) => {
-                    all_in = false;
-                    s.missed_in_row = 0;
-                    Err(PlayerFault::Refused(why))
-                }
-                (Some(m), None) => match transport::proposal(&m, &mut s.timing, &mut slowest) {
-                    Ok(p) => {
-                        s.missed_in_row = 0;
-                        Ok(p)
-                    }
-                    // `drain` keeps readable answers only.
-                    Err(_) => Err(PlayerFault::Refused(Rejection::Malformed)),
-                },
-                (None, None) => {
-                    all_in = false;
-                    let p = &mut self.procs[s.proc];
-                    if let Some(st) = p.poll() {
-                        // It died after the wait looked: it stays this
-                        // tick and is restarted when it is next asked.
-                        tracing::warn!(role = s.role.name(), seq, status = %st, "died at the deadline");
-                        Err(PlayerFault::Missed)
-                    } else if peg_ipc::stop_requested() {
-                        Err(PlayerFault::Lost("interrupted".into()))
-                    } else if let Err(e) = &waited {
-                        Err(PlayerFault::Lost(format!("wait failed: {e}")))
-                    } else {
-                        s.missed_in_row += 1;
-                        tracing::warn!(
-                            role = s.role.name(),
-                            seq,
-                            in_a_row = s.missed_in_row,
-                            "missed the deadline"
-                        );
-                        if self.restart.max_missed > 0 && s.missed_in_row >= self.restart.max_missed
-                        {
-                            hung.push(i);
-                        }
-                        Err(PlayerFault::Missed)
-                    }
-                }
-            };
-            out.push(answer);
-        }
+        let out: Answers = idx
+            .iter()
+            .map(|&i| self.collect(i, seq, &waited, &mut slowest, &mut hung))
+            .collect();
         // A hung agent stays put this tick, as any late one; its process is
         // killed and restarted before the next tick asks it again.
         for i in hung {
@@ -250,14 +320,14 @@ impl Players for MultiProcess {
                 return lost(e);
             }
         }
-        if all_in && all_in_time {
+        if out.iter().all(Result::is_ok) && !restarted {
             self.stats.record_turn(turn, slowest);
         }
         out
     }
 }
 
-impl Host for MultiProcess {
+impl<L: Link> Host for MultiProcess<L> {
     fn restarts(&self, role: AgentRole) -> u32 {
         self.seats
             .iter()
@@ -275,7 +345,7 @@ impl Host for MultiProcess {
         }
         self.seq += 1;
         let seq = self.seq;
-        let tick = self.status.lock().expect("status lock").tick;
+        let tick = self.tick();
         let mut ends = Vec::new();
         for (role, pos) in positions {
             let Some(i) = self
@@ -286,59 +356,62 @@ impl Host for MultiProcess {
                 continue;
             };
             let end = wire::finish_msg(tick, *pos, seq);
-            let s = &self.seats[i];
-            s.obs
-                .send_copy(end)
-                .map_err(|e| agent_err(*role, format!("the game's end not sent: {e:?}")))?;
-            let _ = s.obs_ready.notify();
+            if let Err(e) = self.link.send(i, &end) {
+                self.seats[i].lost = Some(e);
+            }
             ends.push((i, end));
         }
         let deadline = Instant::now() + self.finish_timeout;
         let waited = loop {
             let waited = self.wait_learned(deadline);
+            if waited.is_err() || peg_ipc::stop_requested() {
+                break waited;
+            }
             // A learning agent that died before sending its values is
             // restarted from its state, as during the game, and told the
             // game's end again: it makes the same last update.
-            let dead: Vec<(usize, ObsMsg, ExitStatus)> = ends
-                .iter()
-                .filter(|(i, _)| {
-                    self.seats[*i]
-                        .learn
-                        .as_ref()
-                        .is_some_and(|l| l.received.is_none())
-                })
-                .filter_map(|&(i, end)| Some((i, end, self.procs[self.seats[i].proc].poll()?)))
-                .collect();
-            if dead.is_empty() || waited.is_err() || peg_ipc::stop_requested() {
+            let mut dead = Vec::new();
+            for &(i, end) in &ends {
+                if self.seats[i]
+                    .learn
+                    .as_ref()
+                    .is_some_and(|l| l.received.is_none())
+                    && let Some(why) = self.dead(i)
+                {
+                    dead.push((i, end, why));
+                }
+            }
+            if dead.is_empty() {
                 break waited;
             }
-            for (i, end, st) in dead {
+            for (i, end, why) in dead {
                 let role = self.seats[i].role;
                 self.seats[i].crashes += 1;
-                self.restart(i, &format!("exited ({st})"), EventKind::CrashRestart, None)
+                self.restart(i, &why, EventKind::CrashRestart, None)
                     .map_err(|e| agent_err(role, e))?;
-                let s = &self.seats[i];
-                s.obs
-                    .send_copy(end)
-                    .map_err(|e| agent_err(role, format!("the game's end not sent: {e:?}")))?;
-                let _ = s.obs_ready.notify();
+                self.link
+                    .send(i, &end)
+                    .map_err(|e| agent_err(role, format!("the game's end not sent: {e}")))?;
             }
         };
-        for s in &mut self.seats {
-            let Some(l) = &mut s.learn else { continue };
-            let Some(bytes) = l.received.take() else {
-                let p = &mut self.procs[s.proc];
-                let why = match (p.poll(), &waited) {
-                    (Some(st), _) => format!("exited ({st}) before it sent its learned values"),
+        for i in 0..self.seats.len() {
+            let Some(bytes) = self.seats[i].learn.as_mut().map(|l| l.received.take()) else {
+                continue;
+            };
+            let role = self.seats[i].role;
+            let Some(bytes) = bytes else {
+                let why = match (self.dead(i), &waited) {
+                    (Some(why), _) => format!("{why} before it sent its learned values"),
                     (None, Err(e)) => format!("wait for its learned values failed: {e}"),
                     (None, Ok(_)) => format!(
                         "did not send its learned values within {} ms",
                         self.finish_timeout.as_millis()
                     ),
                 };
-                return Err(agent_err(s.role, why));
+                return Err(agent_err(role, why));
             };
-            l.done = Some(transport::learned(&bytes, s.role, &self.identity, l.rates)?);
+            let l = self.seats[i].learn.as_mut().expect("a learning seat");
+            l.done = Some(transport::learned(&bytes, role, &self.identity, l.rates)?);
         }
         Ok(())
     }
@@ -355,7 +428,7 @@ impl Host for MultiProcess {
     }
 
     fn world_restarts(&self) -> u32 {
-        self.world_restarts
+        self.world.as_ref().map_or(0, |w| w.restarts)
     }
 
     fn take_late_answers(&mut self) -> Vec<(AgentRole, u32)> {
@@ -368,7 +441,7 @@ impl Host for MultiProcess {
 
     fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
         let mut st = GameState {
-            protocol: shm::PROTOCOL,
+            protocol: PROTOCOL,
             tick: tick.tick,
             outcome: match tick.outcome {
                 None => outcome_code::RUNNING,
@@ -388,8 +461,10 @@ impl Host for MultiProcess {
             st.present |= 1 << r;
             st.cells[r] = [a.position.x, a.position.y];
         }
-        self.send_commit(st);
-        self.last_commit = Some(st);
+        if let Some(w) = &mut self.world {
+            self.link.commit(st);
+            w.last_commit = Some(st);
+        }
         self.status.lock().expect("status lock").tick = tick.tick;
         Ok(())
     }

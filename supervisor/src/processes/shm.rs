@@ -1,0 +1,287 @@
+//! The iceoryx2 link (`--transport iceoryx2`, the default;
+//! `docs/processes.md`, "Services"): the game's own domain (claimed for the
+//! whole game, removed when the link drops), the supervisor's node, and per
+//! seat `obs/<role>` out, `move/<role>` in, and the value services. The
+//! world process serves the terrain in shared memory and gets each
+//! committed state.
+
+use super::link::{Bytes, Inbound, Link};
+use super::{Launch, ProcessError};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use peg_ipc::{Domain, IpcError, OwnerLock};
+use peg_protocol::shm::{self, GameState, MoveMsg, ObsMsg, TerrainHeader, services, world_event};
+use peg_world::Terrain;
+use std::path::PathBuf;
+use std::time::Duration;
+
+type Slices = Publisher<ipc::Service, [u8], ()>;
+type SlicesIn = Subscriber<ipc::Service, [u8], ()>;
+
+/// One seat's ports.
+struct ShmSeat {
+    role: String,
+    obs: Publisher<ipc::Service, ObsMsg, ()>,
+    obs_ready: Notifier<ipc::Service>,
+    moves: Subscriber<ipc::Service, MoveMsg, ()>,
+    /// Learning modes: `values/<role>` out, `learned/<role>` in.
+    values: Option<(Slices, SlicesIn)>,
+    /// The publisher of the last state handed to a restarted process.
+    restore: Option<Slices>,
+}
+
+/// The iceoryx2 link. Field order is drop order: ports, then the node,
+/// then the domain lock (whose drop removes the domain's files).
+pub struct ShmLink {
+    seats: Vec<ShmSeat>,
+    wake: Listener<ipc::Service>,
+    world: Notifier<ipc::Service>,
+    commit: Publisher<ipc::Service, GameState, ()>,
+    /// Subscribed before a world starts, dropped once its terrain is in.
+    terrain: Option<Subscriber<ipc::Service, [u8], TerrainHeader>>,
+    world_args: Vec<String>,
+    node: Node<ipc::Service>,
+    domain: Domain,
+    _lock: OwnerLock,
+}
+
+fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
+    move |e| IpcError::iox(what, e)
+}
+
+impl Link for ShmLink {
+    const WORLD: bool = true;
+    const NAME: &'static str = "iceoryx2";
+
+    /// Claims the domain (removing what killed games left), writes the
+    /// resolved scenario and the terrain's layers for the world (built once
+    /// per game: the world loads them instead of building them again, and
+    /// a restarted world loads the same file), and opens the supervisor's
+    /// services.
+    fn open(launch: &Launch, scenario_text: &str, terrain: &Terrain) -> Result<Self, ProcessError> {
+        let domain = Domain::under(&launch.game, &launch.base)?;
+        for g in peg_ipc::clean_stale_games(&launch.base) {
+            tracing::info!(game = %g, "cleaned up after a killed game");
+        }
+        let lock = domain.claim()?;
+        let write = |path: PathBuf, bytes: &[u8]| {
+            std::fs::write(&path, bytes)
+                .map(|()| path.display().to_string())
+                .map_err(|source| ProcessError::Io { path, source })
+        };
+        let scenario_arg = write(
+            domain.root().join("scenario.toml"),
+            scenario_text.as_bytes(),
+        )?;
+        let mut layers = vec![0u8; shm::terrain_len(terrain.view().heights().len(), 0)];
+        shm::write_terrain(terrain.view(), "", &mut layers);
+        let layers_arg = write(domain.root().join("terrain.bin"), &layers)?;
+        drop(layers);
+        let node = domain.node("supervisor")?;
+        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
+            .listener_builder()
+            .create()
+            .map_err(|e| iox("supervisor listener")(&e))?;
+        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| iox("world notifier")(&e))?;
+        let commit = services::commit(&node, &domain)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| iox("commit publisher")(&e))?;
+        let world_args = [
+            "--game",
+            &launch.game,
+            "--scenario",
+            &scenario_arg,
+            "--terrain",
+            &layers_arg,
+            "--digest",
+            &terrain.view().digest(),
+        ]
+        .map(String::from)
+        .to_vec();
+        Ok(ShmLink {
+            seats: Vec::new(),
+            wake,
+            world,
+            commit,
+            terrain: None,
+            world_args,
+            node,
+            domain,
+            _lock: lock,
+        })
+    }
+
+    fn ctl_socket(&self) -> PathBuf {
+        self.domain.ctl_socket()
+    }
+
+    fn world_args(&self) -> Vec<String> {
+        self.world_args.clone()
+    }
+
+    fn open_seat(&mut self, role: &str, learns: bool) -> Result<Vec<String>, ProcessError> {
+        let (node, domain) = (&self.node, &self.domain);
+        let obs = services::obs(node, domain, role)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| iox("observation publisher")(&e))?;
+        let obs_ready = services::event(node, domain, &shm::obs_service(role))?
+            .notifier_builder()
+            .create()
+            .map_err(|e| iox("observation notifier")(&e))?;
+        let moves = services::moves(node, domain, role)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| iox("move subscriber")(&e))?;
+        let values = if learns {
+            Some((
+                services::values(node, domain, &shm::values_service(role))?
+                    .publisher_builder()
+                    .initial_max_slice_len(peg_learner::values::MAX_FILE_LEN)
+                    .max_loaned_samples(1)
+                    .create()
+                    .map_err(|e| iox("values publisher")(&e))?,
+                services::values(node, domain, &shm::learned_service(role))?
+                    .subscriber_builder()
+                    .create()
+                    .map_err(|e| iox("learned subscriber")(&e))?,
+            ))
+        } else {
+            None
+        };
+        self.seats.push(ShmSeat {
+            role: role.to_string(),
+            obs,
+            obs_ready,
+            moves,
+            values,
+            restore: None,
+        });
+        Ok(Vec::new())
+    }
+
+    /// Frees the dead process's ports (its node), and the last restore
+    /// publisher.
+    fn reset_seat(&mut self, seat: usize) {
+        let c = self.node.try_cleanup_dead_nodes();
+        tracing::debug!(
+            cleanups = c.cleanups,
+            failed = c.failed_cleanups,
+            "dead nodes"
+        );
+        if let Some(s) = self.seats.get_mut(seat) {
+            s.restore = None;
+        }
+    }
+
+    fn send(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
+        let s = &self.seats[seat];
+        s.obs
+            .send_copy(*msg)
+            .map_err(|e| format!("observation not sent: {e:?}"))?;
+        let _ = s.obs_ready.notify();
+        Ok(())
+    }
+
+    fn send_bytes(&mut self, seat: usize, what: Bytes, bytes: &[u8]) -> Result<(), String> {
+        let s = &mut self.seats[seat];
+        let publisher = match what {
+            Bytes::Values => &s.values.as_ref().ok_or("a seat that does not learn")?.0,
+            Bytes::Restore => {
+                let p = services::values(&self.node, &self.domain, &shm::restore_service(&s.role))
+                    .map_err(|e| e.to_string())?
+                    .publisher_builder()
+                    .initial_max_slice_len(bytes.len())
+                    .max_loaned_samples(1)
+                    .create()
+                    .map_err(|e| format!("restore publisher: {e:?}"))?;
+                s.restore.insert(p)
+            }
+        };
+        publisher
+            .loan_slice_uninit(bytes.len())
+            .map_err(|e| format!("{what:?} loan: {e:?}"))?
+            .write_from_slice(bytes)
+            .send()
+            .map_err(|e| format!("{what:?} send: {e:?}"))?;
+        s.obs_ready
+            .notify()
+            .map_err(|e| format!("observation notify: {e:?}"))?;
+        Ok(())
+    }
+
+    fn receive(&mut self, seat: usize) -> Result<Option<Inbound>, String> {
+        let s = &self.seats[seat];
+        if let Ok(Some(m)) = s.moves.receive() {
+            return Ok(Some(Inbound::Move(*m)));
+        }
+        if let Some((_, learned)) = &s.values
+            && let Ok(Some(b)) = learned.receive()
+        {
+            return Ok(Some(Inbound::Learned(b.payload().to_vec())));
+        }
+        Ok(None)
+    }
+
+    fn drain_wakes(&mut self) -> Result<(), String> {
+        match self.wake.try_wait(|_| {}) {
+            Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(format!("event wait: {e:?}")),
+        }
+    }
+
+    fn block(&mut self, _seats: &[usize], timeout: Duration) -> Result<(), String> {
+        peg_ipc::timed_wait(&self.wake, timeout, |_| {}).map_err(|e| e.to_string())
+    }
+
+    fn expect_world(&mut self) -> Result<(), ProcessError> {
+        self.node.try_cleanup_dead_nodes();
+        self.terrain = Some(
+            services::terrain(&self.node, &self.domain)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("terrain subscriber")(&e))?,
+        );
+        Ok(())
+    }
+
+    /// The terrain's protocol is checked here; its digest is the caller's.
+    fn world_digest(&mut self) -> Result<Option<String>, ProcessError> {
+        let Some(sub) = &self.terrain else {
+            return Ok(None);
+        };
+        let Some(sample) = sub.receive().map_err(|e| iox("terrain receive")(&e))? else {
+            return Ok(None);
+        };
+        let header = *sample.user_header();
+        drop(sample);
+        self.terrain = None;
+        shm::check_protocol(header.protocol)?;
+        Ok(Some(header.digest_str().to_string()))
+    }
+
+    /// The world is off the turn's critical path: a failed commit is
+    /// logged, never fatal to the game.
+    fn commit(&mut self, st: GameState) {
+        if let Err(e) = self.commit.send_copy(st) {
+            tracing::warn!(error = ?e, "commit not sent to the world");
+        } else {
+            let _ = self
+                .world
+                .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
+        }
+    }
+
+    fn stop_world(&mut self) {
+        let _ = self
+            .world
+            .notify_with_custom_event_id(EventId::new(world_event::STOP));
+    }
+}
