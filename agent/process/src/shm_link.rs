@@ -124,14 +124,8 @@ pub fn run(args: &Args) -> Result<()> {
         .subscriber_builder()
         .create()
         .map_err(|e| iox("terrain subscriber")(&e))?;
-    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
-        .listener_builder()
-        .create()
-        .map_err(|e| iox("terrain listener")(&e))?;
-    let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| iox("world notifier")(&e))?;
+    let terrain_ready = services::listener(&node, &domain, shm::TERRAIN)?;
+    let world = services::notifier(&node, &domain, shm::WORLD_EVENTS)?;
     let setup = attach_started.elapsed();
     let mut arrived = Instant::now();
     let mut sample = None;
@@ -204,18 +198,12 @@ pub fn run(args: &Args) -> Result<()> {
             .subscriber_builder()
             .create()
             .map_err(|e| iox("observation subscriber")(&e))?,
-        obs_ready: services::event(&node, &domain, &shm::obs_service(role))?
-            .listener_builder()
-            .create()
-            .map_err(|e| iox("observation listener")(&e))?,
+        obs_ready: services::listener(&node, &domain, &shm::obs_service(role))?,
         moves: services::moves(&node, &domain, role)?
             .publisher_builder()
             .create()
             .map_err(|e| iox("move publisher")(&e))?,
-        supervisor: services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| iox("supervisor notifier")(&e))?,
+        supervisor: services::notifier(&node, &domain, shm::SUPERVISOR_EVENTS)?,
         values,
         restore,
         spin: Duration::from_micros(args.spin_us),

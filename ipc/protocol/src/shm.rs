@@ -414,6 +414,30 @@ pub mod services {
             .map_err(|e| IpcError::iox(format!("game {}: event {name}", d.game()), e))
     }
 
+    /// A listener of the event service `name`.
+    pub fn listener(
+        node: &IpcNode,
+        d: &Domain,
+        name: &str,
+    ) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, IpcError> {
+        event(node, d, name)?
+            .listener_builder()
+            .create()
+            .map_err(|e| IpcError::iox(format!("game {}: listener of {name}", d.game()), e))
+    }
+
+    /// A notifier of the event service `name`.
+    pub fn notifier(
+        node: &IpcNode,
+        d: &Domain,
+        name: &str,
+    ) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, IpcError> {
+        event(node, d, name)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| IpcError::iox(format!("game {}: notifier of {name}", d.game()), e))
+    }
+
     fn small<P: std::fmt::Debug + ZeroCopySend + 'static>(
         node: &IpcNode,
         d: &Domain,

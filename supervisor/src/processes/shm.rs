@@ -81,14 +81,8 @@ impl Link for ShmLink {
         let layers_arg = write(domain.root().join("terrain.bin"), &layers)?;
         drop(layers);
         let node = domain.node("supervisor")?;
-        let wake = services::event(&node, &domain, shm::SUPERVISOR_EVENTS)?
-            .listener_builder()
-            .create()
-            .map_err(|e| iox("supervisor listener")(&e))?;
-        let world = services::event(&node, &domain, shm::WORLD_EVENTS)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| iox("world notifier")(&e))?;
+        let wake = services::listener(&node, &domain, shm::SUPERVISOR_EVENTS)?;
+        let world = services::notifier(&node, &domain, shm::WORLD_EVENTS)?;
         let commit = services::commit(&node, &domain)?
             .publisher_builder()
             .create()
@@ -132,10 +126,7 @@ impl Link for ShmLink {
             .publisher_builder()
             .create()
             .map_err(|e| iox("observation publisher")(&e))?;
-        let obs_ready = services::event(node, domain, &shm::obs_service(role))?
-            .notifier_builder()
-            .create()
-            .map_err(|e| iox("observation notifier")(&e))?;
+        let obs_ready = services::notifier(node, domain, &shm::obs_service(role))?;
         let moves = services::moves(node, domain, role)?
             .subscriber_builder()
             .create()
