@@ -192,7 +192,7 @@ impl FisError {
     }
 }
 
-fn valid_name(s: &str) -> bool {
+pub(super) fn valid_name(s: &str) -> bool {
     !s.contains(['\'', '\n', '\r'])
 }
 
@@ -250,7 +250,10 @@ impl Fis {
                 }
                 for (j, t) in v.terms.iter().enumerate() {
                     if !valid_name(&t.name) {
-                        return bad(format!("{at}, MF{}: label must not contain quotes", j + 1));
+                        return bad(format!(
+                            "{at}, MF{}: label must not contain quotes or line breaks",
+                            j + 1
+                        ));
                     }
                     if let Err(e) = t.mf.validate() {
                         return bad(format!("{at}, MF{} '{}': {e}", j + 1, t.name));

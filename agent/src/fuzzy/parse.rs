@@ -56,6 +56,9 @@ fn unquote(e: &Entry<'_>) -> Result<String, FisError> {
     if inner.contains('\'') {
         return err(e.line, format!("{}: stray quote in {v}", e.key));
     }
+    if !super::fis::valid_name(inner) {
+        return err(e.line, format!("{}: a line break inside the value", e.key));
+    }
     Ok(inner.to_string())
 }
 
@@ -128,6 +131,11 @@ fn parse_mf(e: &Entry<'_>) -> Result<Term, FisError> {
         return fail("missing closing quote of the label");
     };
     let label = &rest[..q];
+    // A lone carriage return is not a line break to the line reader but is
+    // to the writer: refused here as `Fis::validate` refuses it.
+    if !super::fis::valid_name(label) {
+        return fail("a line break inside the label");
+    }
     let rest = rest[q + 1..].trim_start();
     let Some(rest) = rest.strip_prefix(':') else {
         return fail("missing ':' after the label");
@@ -478,6 +486,9 @@ pub fn parse_fis(text: &str) -> Result<Fis, FisError> {
         let r = parse_rule(&fis, t, line)?;
         fis.rules.push(r);
     }
+    // What the reader let through must also be a system the engine takes:
+    // the checks above name the line; this one catches what they miss.
+    fis.validate()?;
     Ok(fis)
 }
 
