@@ -182,8 +182,22 @@ fn case() -> impl Strategy<Value = Case> {
                     obstacles[i] = 0;
                     open.push(i);
                 }
-                let start = cell(*start.get(&open));
-                let destination = cell(*dest.get(&open));
+                let start_i = *start.get(&open);
+                // A destination on the start is refused by the scenario: the
+                // next open cell instead, or a cell opened beside the start.
+                let mut dest_i = *dest.get(&open);
+                if dest_i == start_i {
+                    dest_i = match open.iter().find(|&&i| i != start_i) {
+                        Some(&i) => i,
+                        None => {
+                            let i = (start_i + 1) % regions.len();
+                            regions[i] = 0;
+                            obstacles[i] = 0;
+                            i
+                        }
+                    };
+                }
+                let (start, destination) = (cell(start_i), cell(dest_i));
                 let opp = match (role, opp_kind) {
                     (AgentRole::Rover, _) | (_, 0) => Opp::None,
                     (_, 1) => Opp::At(cell(*opp_cell.get(&open))),
