@@ -354,10 +354,11 @@ if __name__ == "__main__":
                               ("evader.path_length", "evader path"), ("pursuer.path_length", "pursuer path")],
           first=[("outcome=captured", "captured"), ("capture_tick", "capture tick")])
     # today's agent alone in the clutter of capture-clutter (single mode, no pursuer), against the first spec
+    # and the previous agent (avoid "reference", fixed penalty, no route bonus)
     table("clutter-single", [("outcome=reached", "reached"), ("outcome=timeout", "timeout"), ("outcome=stuck", "stuck"),
                              ("rover.path_length", "path"), ("rover.reference_violations", "reference violations"),
                              ("rover.shortest_moves", "shortest path"), ("rover.safest_violations", "safest path's violations")],
-          by="terrain.generator.obstacle_density,decision.route")
+          by="terrain.generator.obstacle_density,decision.route,decision.avoid")
     table("capture-regions", [("outcome=captured", "captured"), ("outcome=reached", "evader reached"),
                               ("capture_tick", "capture tick"), ("evader.path_length", "evader path")],
           first=[("outcome=captured", "captured"), ("evader.path_length", "evader path")])
