@@ -164,6 +164,15 @@ const GRID_MAX_INPUTS: usize = 8;
 const GRID_MAX_TERMS: usize = 64;
 const GRID_MAX_OUT_TERMS: usize = 256;
 const GRID_MAX_CELLS: usize = 1 << 22;
+
+/// The grid path's active terms per input: which terms have non-zero
+/// membership, their memberships, and how many.
+struct ActiveTerms {
+    term: [[usize; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+    mu: [[f64; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+    count: [usize; GRID_MAX_INPUTS],
+}
+
 /// fuzzylite's `fuzzylite::macheps`, used by its comparisons.
 const FL_EPS: f64 = 1e-6;
 
@@ -434,76 +443,105 @@ impl Evaluator {
     }
 
     fn eval_grid(&self, g: &Grid, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
-        let n_in = inputs.len();
-        let n_out = outputs.len();
-        let mut act_t = [[0usize; GRID_MAX_TERMS]; GRID_MAX_INPUTS];
-        let mut act_mu = [[0f64; GRID_MAX_TERMS]; GRID_MAX_INPUTS];
-        let mut cnt = [0usize; GRID_MAX_INPUTS];
+        let mut active = ActiveTerms {
+            term: [[0usize; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+            mu: [[0f64; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+            count: [0usize; GRID_MAX_INPUTS],
+        };
         let mut alpha = [0f64; GRID_MAX_OUT_TERMS];
-        let mut fired = 0u32;
+        let fired = if self.fuzzify(inputs, &mut active) {
+            self.fire_grid(g, inputs.len(), &active, &mut alpha)
+        } else {
+            0
+        };
+        let mut report = FireReport {
+            rules_fired: fired,
+            no_fire: 0,
+        };
+        self.defuzzify_grid(&alpha, outputs, &mut report);
+        report
+    }
+
+    /// The grid path's first phase: each input's terms of non-zero
+    /// membership; `false` when some input has none (no rule can fire).
+    #[inline]
+    fn fuzzify(&self, inputs: &[f64], active: &mut ActiveTerms) -> bool {
         let mut any = true;
-        for i in 0..n_in {
-            let x = inputs[i];
+        for (i, &x) in inputs.iter().enumerate() {
             for (t, mf) in self.in_mf[self.in_off[i]..self.in_off[i + 1]]
                 .iter()
                 .enumerate()
             {
                 let m = mf.eval(x);
                 if m > 0.0 {
-                    act_t[i][cnt[i]] = t;
-                    act_mu[i][cnt[i]] = m;
-                    cnt[i] += 1;
+                    let c = active.count[i];
+                    active.term[i][c] = t;
+                    active.mu[i][c] = m;
+                    active.count[i] += 1;
                 }
             }
-            if cnt[i] == 0 {
+            if active.count[i] == 0 {
                 any = false;
             }
         }
-        if any {
-            let prod = self.fis.and_method == AndMethod::Prod;
-            let mut idx = [0usize; GRID_MAX_INPUTS];
-            'combos: loop {
-                let mut f = act_mu[0][idx[0]];
-                let mut cell = act_t[0][idx[0]] * g.strides[0];
-                for i in 1..n_in {
-                    let m = act_mu[i][idx[i]];
-                    f = if prod { f * m } else { minf(f, m) };
-                    cell += act_t[i][idx[i]] * g.strides[i];
+        any
+    }
+
+    /// The second phase: every combination of active terms is one grid
+    /// cell, whose rules fire at the combination's strength; each output
+    /// term keeps the strongest (aggregation = max). Returns the rules fired.
+    #[inline]
+    fn fire_grid(&self, g: &Grid, n_in: usize, active: &ActiveTerms, alpha: &mut [f64]) -> u32 {
+        let n_out = self.outs.len();
+        let prod = self.fis.and_method == AndMethod::Prod;
+        let (act_t, act_mu, cnt) = (&active.term, &active.mu, &active.count);
+        let mut fired = 0u32;
+        let mut idx = [0usize; GRID_MAX_INPUTS];
+        'combos: loop {
+            let mut f = act_mu[0][idx[0]];
+            let mut cell = act_t[0][idx[0]] * g.strides[0];
+            for i in 1..n_in {
+                let m = act_mu[i][idx[i]];
+                f = if prod { f * m } else { minf(f, m) };
+                cell += act_t[i][idx[i]] * g.strides[i];
+            }
+            let (s, e) = (g.cell_start[cell] as usize, g.cell_start[cell + 1] as usize);
+            for &r in &g.cell_rules[s..e] {
+                let r = r as usize;
+                let a = self.weight[r] * f;
+                if !self.passes(a) {
+                    continue;
                 }
-                let (s, e) = (g.cell_start[cell] as usize, g.cell_start[cell + 1] as usize);
-                for &r in &g.cell_rules[s..e] {
-                    let r = r as usize;
-                    let a = self.weight[r] * f;
-                    if !self.passes(a) {
-                        continue;
+                fired += 1;
+                for (o, out) in self.outs.iter().enumerate() {
+                    let c = self.cons[r * n_out + o];
+                    if c > 0 {
+                        let k = out.off + c as usize - 1;
+                        alpha[k] = maxf(alpha[k], a);
                     }
-                    fired += 1;
-                    for (o, out) in self.outs.iter().enumerate() {
-                        let c = self.cons[r * n_out + o];
-                        if c > 0 {
-                            let k = out.off + c as usize - 1;
-                            alpha[k] = maxf(alpha[k], a);
-                        }
-                    }
-                }
-                let mut i = n_in;
-                loop {
-                    if i == 0 {
-                        break 'combos;
-                    }
-                    i -= 1;
-                    idx[i] += 1;
-                    if idx[i] < cnt[i] {
-                        break;
-                    }
-                    idx[i] = 0;
                 }
             }
+            let mut i = n_in;
+            loop {
+                if i == 0 {
+                    break 'combos;
+                }
+                i -= 1;
+                idx[i] += 1;
+                if idx[i] < cnt[i] {
+                    break;
+                }
+                idx[i] = 0;
+            }
         }
-        let mut report = FireReport {
-            rules_fired: fired,
-            no_fire: 0,
-        };
+        fired
+    }
+
+    /// The third phase: each output's implied and aggregated set over the
+    /// support of its fired terms, defuzzified; an output with no fired
+    /// term gets the no-fire value and its bit in `report.no_fire`.
+    #[inline]
+    fn defuzzify_grid(&self, alpha: &[f64], outputs: &mut [f64], report: &mut FireReport) {
         let mut terms = [(0usize, 0f64); GRID_MAX_OUT_TERMS];
         for (o, out) in self.outs.iter().enumerate() {
             let nt = self.fis.outputs[o].terms.len();
@@ -546,7 +584,6 @@ impl Evaluator {
                 }
             };
         }
-        report
     }
 
     fn eval_general(&self, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
