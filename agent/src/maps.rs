@@ -58,7 +58,8 @@ type CellBearing = Option<(usize, Vector2<f64>)>;
 /// For every cell of the 9 x 9 but the agent's own: the ring position of
 /// its bearing's direction class (HW and HW1 are one heading, `SPEC §5.2`)
 /// and the bearing's unit vector. The same for every decision, so it is
-/// computed once: it was half the time of a fuzzy decision.
+/// computed once (computing it per decision would double a fuzzy
+/// decision's time).
 fn cell_bearings() -> &'static [CellBearing; CELLS] {
     static TABLE: std::sync::OnceLock<[CellBearing; CELLS]> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {

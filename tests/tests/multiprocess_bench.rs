@@ -163,7 +163,7 @@ fn layouts() {
     }
 }
 
-/// Issue 7's recovery benchmark: the evader process exits (test hook
+/// The restart recovery benchmark: the evader process exits (test hook
 /// `--crash-at-tick`) right after deciding, before answering; the time from
 /// the supervisor noticing the death (within `processes::DEATH_POLL`) to
 /// the restarted process's answer in, over games of several seeds with the

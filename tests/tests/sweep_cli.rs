@@ -542,7 +542,7 @@ fn games_per_s(out: &str) -> f64 {
     head[from..].parse().expect("a number")
 }
 
-/// Issue 10's speed goal: 2 jobs give at least 1.8x the games/s of 1 job.
+/// The sweep's speed goal: 2 jobs give at least 1.8x the games/s of 1 job.
 /// Ignored by default (it wants a quiet machine with 2 free cores):
 /// `cargo test --release -p peg-tests --test sweep_cli -- --ignored --nocapture`.
 #[test]
