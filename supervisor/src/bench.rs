@@ -32,10 +32,10 @@
 //! only uds is asked for); with two, `transports` has each one's.
 
 use crate::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
-use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats, UdsHost};
+use crate::processes::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
 use crate::referee::{PlayerFault, Players, Proposal, Tick};
 use crate::result::DecisionUs;
-use crate::transport::{ProcessHost, Transport};
+use crate::transport::Transport;
 use peg_agent::Observation;
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
@@ -232,11 +232,11 @@ pub fn run(
             };
             let t0 = Instant::now();
             let (b, stats, dec) = match transport {
-                Transport::Iceoryx2 => play_processes::<MultiProcess>(
-                    &s, &terrain, label, &game_opts, &launch, &roles,
-                )?,
+                Transport::Iceoryx2 => {
+                    play_processes::<ShmLink>(&s, &terrain, label, &game_opts, &launch, &roles)?
+                }
                 Transport::Uds => {
-                    play_processes::<UdsHost>(&s, &terrain, label, &game_opts, &launch, &roles)?
+                    play_processes::<UdsLink>(&s, &terrain, label, &game_opts, &launch, &roles)?
                 }
             };
             g.wall += t0.elapsed();
@@ -269,8 +269,8 @@ pub fn run(
                 ..opts.launch.clone()
             };
             let ms = match transport {
-                Transport::Iceoryx2 => attach::<MultiProcess>(&s, &terrain, &launch)?,
-                Transport::Uds => attach::<UdsHost>(&s, &terrain, &launch)?,
+                Transport::Iceoryx2 => attach::<ShmLink>(&s, &terrain, &launch)?,
+                Transport::Uds => attach::<UdsLink>(&s, &terrain, &launch)?,
             };
             attach_ms[k].insert(side.to_string(), ms);
         }
@@ -375,8 +375,8 @@ fn play_in_process(
     Ok((report, turn, dec))
 }
 
-/// One game one process per agent over the host `H`'s transport.
-fn play_processes<H: ProcessHost>(
+/// One game one process per agent over the link `L`.
+fn play_processes<L: Link>(
     s: &Scenario,
     terrain: &Terrain,
     label: &str,
@@ -386,7 +386,7 @@ fn play_processes<H: ProcessHost>(
 ) -> Result<PlayedMulti, BenchError> {
     let view = terrain.view();
     let referee = referee_for(s, view, label)?;
-    let mut host = H::start_with(s, terrain, launch, &[])?;
+    let mut host = MultiProcess::<L>::start_with(s, terrain, launch, &[])?;
     let report = play_on(s, view, opts, referee, &mut host, &mut ());
     let stats = host.stats().clone();
     let dec = roles
@@ -420,14 +420,10 @@ fn attach_terrain(
     Ok((s, terrain))
 }
 
-/// The slower agent's attach time (as the agents report it) over `H`'s
-/// transport, in ms.
-fn attach<H: ProcessHost>(
-    s: &Scenario,
-    terrain: &Terrain,
-    launch: &Launch,
-) -> Result<f64, BenchError> {
-    let mut host = H::start_with(s, terrain, launch, &[])?;
+/// The slower agent's attach time (as the agents report it) over the link
+/// `L`, in ms.
+fn attach<L: Link>(s: &Scenario, terrain: &Terrain, launch: &Launch) -> Result<f64, BenchError> {
+    let mut host = MultiProcess::<L>::start_with(s, terrain, launch, &[])?;
     let ms = host
         .stats()
         .attach

@@ -1,13 +1,13 @@
 //! Which transport a multi-process game runs over (`--transport`):
-//! iceoryx2 shared memory ([`MultiProcess`], the default) or Unix domain
-//! sockets ([`UdsHost`]): the one host of [`crate::processes`] over either
-//! link. It implements [`ProcessHost`] and plays the turns through
+//! iceoryx2 shared memory ([`ShmLink`], the default) or Unix domain
+//! sockets ([`UdsLink`]): the one host of [`crate::processes`],
+//! [`MultiProcess`], over either link. It plays the turns through
 //! [`crate::game::play_on`] ([`play_with`]), so a game gives the same
 //! result over either. Here too: the learning agents' start values and
 //! learned values, and an answer turned into a proposal.
 
-use crate::game::{GameError, GameOptions, GameReport, Host, Timing, play_on, referee_for};
-use crate::processes::{Launch, MultiProcess, ProcessError, TurnStats, UdsHost};
+use crate::game::{GameError, GameOptions, GameReport, Timing, play_on, referee_for};
+use crate::processes::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
 use crate::referee::Proposal;
 use peg_agent::AgentConfig;
 use peg_learner::{Learner, Rates, values};
@@ -35,28 +35,6 @@ impl Transport {
     }
 }
 
-/// A multi-process host: what [`play_with`] and the benchmark need of it
-/// besides [`Host`].
-pub trait ProcessHost: Host + Sized {
-    /// Starts the scenario's processes and waits until all are attached
-    /// (see the host's module doc). `terrain` is the supervisor's own
-    /// build of the scenario's terrain. Each role in `learners` (learning
-    /// modes) starts from those values, the others from new ones.
-    fn start_with(
-        scenario: &Scenario,
-        terrain: &Terrain,
-        launch: &Launch,
-        learners: &[(AgentRole, Learner)],
-    ) -> Result<Self, ProcessError>;
-    /// Turn, overhead and attach times so far.
-    fn stats(&self) -> &TurnStats;
-    /// The decision times `role`'s process reported so far.
-    fn timing(&self, role: AgentRole) -> Option<&Timing>;
-    /// Stops every process: a stop message first, SIGKILL after `grace`;
-    /// every child is reaped.
-    fn shutdown(&mut self, grace: Duration);
-}
-
 /// Plays a whole game one process per agent over `transport`.
 pub fn play(
     transport: Transport,
@@ -67,14 +45,14 @@ pub fn play(
     launch: &Launch,
 ) -> Result<(GameReport, TurnStats), ProcessError> {
     match transport {
-        Transport::Iceoryx2 => play_with::<MultiProcess>(scenario, terrain, label, opts, launch),
-        Transport::Uds => play_with::<UdsHost>(scenario, terrain, label, opts, launch),
+        Transport::Iceoryx2 => play_with::<ShmLink>(scenario, terrain, label, opts, launch),
+        Transport::Uds => play_with::<UdsLink>(scenario, terrain, label, opts, launch),
     }
 }
 
-/// Plays a whole game over the host `H`: the same loop as
+/// Plays a whole game over the link `L`: the same loop as
 /// [`crate::game::play`]. Returns the report and the turn times.
-pub fn play_with<H: ProcessHost>(
+pub fn play_with<L: Link>(
     scenario: &Scenario,
     terrain: &Terrain,
     label: &str,
@@ -83,7 +61,7 @@ pub fn play_with<H: ProcessHost>(
 ) -> Result<(GameReport, TurnStats), ProcessError> {
     let view = terrain.view();
     let referee = referee_for(scenario, view, label)?;
-    let mut host = H::start_with(scenario, terrain, launch, &opts.learners)?;
+    let mut host = MultiProcess::<L>::start_with(scenario, terrain, launch, &opts.learners)?;
     let t = Instant::now();
     let report = play_on(scenario, view, opts, referee, &mut host, &mut ());
     let mut stats = host.stats().clone();

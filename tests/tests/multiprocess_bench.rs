@@ -13,9 +13,9 @@
 //! time and private memory on a 300 x 300 and a 3000 x 3000 terrain.
 
 use peg_supervisor::game::{self, GameOptions};
-use peg_supervisor::processes::{Commands, Launch, MultiProcess};
+use peg_supervisor::processes::{Commands, Launch, MultiProcess, ShmLink};
 use peg_supervisor::referee::Players;
-use peg_supervisor::transport::{ProcessHost, play_with};
+use peg_supervisor::transport::play_with;
 use peg_tests::bin;
 use peg_world::{Scenario, build_terrain};
 use std::time::{Duration, Instant};
@@ -79,8 +79,7 @@ fn layouts() {
         let a = game::play(&s, &t, "bench", &opts, &mut ()).unwrap();
         in_wall += t0.elapsed();
         let t0 = Instant::now();
-        let (b, stats) =
-            play_with::<MultiProcess>(&s, &t, "bench", &opts, &launch(&opts.game)).unwrap();
+        let (b, stats) = play_with::<ShmLink>(&s, &t, "bench", &opts, &launch(&opts.game)).unwrap();
         multi_wall += t0.elapsed();
         started += stats.started;
         world_ready += stats.world_ready;
@@ -186,8 +185,7 @@ fn restart_recovery() {
                 game: game.clone(),
                 ..GameOptions::default()
             };
-            let (report, stats) =
-                play_with::<MultiProcess>(&s, &terrain, "default", &opts, &l).unwrap();
+            let (report, stats) = play_with::<ShmLink>(&s, &terrain, "default", &opts, &l).unwrap();
             if report.result.ticks <= tick {
                 continue; // the game ended before the crash
             }

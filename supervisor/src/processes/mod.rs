@@ -58,7 +58,7 @@ use crate::learning;
 use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use crate::result::DecisionUs;
 use crate::result::{EventKind, EventRecord};
-use crate::transport::{self, ProcessHost, agent_err};
+use crate::transport::{self, agent_err};
 use peg_agent::{AgentState, Observation};
 use peg_ipc::{Domain, IpcError, Waited};
 use peg_learner::{Learner, Rates};

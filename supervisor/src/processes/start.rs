@@ -147,10 +147,13 @@ impl AttachFail {
     }
 }
 
-/// `start_with` is [`MultiProcess::start`] for a learning game: each role
-/// in `learners` starts from those values, the others from new ones.
-impl<L: Link> ProcessHost for MultiProcess<L> {
-    fn start_with(
+impl<L: Link> MultiProcess<L> {
+    /// Starts the scenario's processes over the link `L` and waits until
+    /// all are attached (see the module doc). `terrain` is the
+    /// supervisor's own build of the scenario's terrain. Each role in
+    /// `learners` (learning modes) starts from those values, the others
+    /// from new ones.
+    pub fn start_with(
         scenario: &Scenario,
         terrain: &Terrain,
         launch: &Launch,
@@ -263,13 +266,13 @@ impl<L: Link> ProcessHost for MultiProcess<L> {
         Ok(host)
     }
 
-    /// Turn and overhead times so far.
-    fn stats(&self) -> &TurnStats {
+    /// Turn, overhead and attach times so far.
+    pub fn stats(&self) -> &TurnStats {
         &self.stats
     }
 
     /// The decision times `role`'s process reported so far (for the benchmark).
-    fn timing(&self, role: AgentRole) -> Option<&Timing> {
+    pub fn timing(&self, role: AgentRole) -> Option<&Timing> {
         self.seats
             .iter()
             .find(|s| s.role == role)
@@ -278,7 +281,7 @@ impl<L: Link> ProcessHost for MultiProcess<L> {
 
     /// Stops every process: a stop message first, SIGKILL after `grace`;
     /// every child is reaped.
-    fn shutdown(&mut self, grace: Duration) {
+    pub fn shutdown(&mut self, grace: Duration) {
         if self.ctl.is_none() {
             return;
         }
