@@ -168,15 +168,21 @@ fn crashed_learners_save_the_same_values() {
 
 #[test]
 fn an_agent_that_keeps_dying_ends_the_game_with_an_error() {
-    for t in TRANSPORTS {
-        keeps_dying(t);
+    // The error names the agent that keeps dying, also when it is the
+    // second one asked: at tick 7 of this game the evader and the pursuer
+    // decide in the same turn, the evader first.
+    for (role, tick) in [("evader", 5), ("pursuer", 7)] {
+        for t in TRANSPORTS {
+            keeps_dying(role, tick, t);
+        }
     }
 }
 
-fn keeps_dying(transport: &str) {
+fn keeps_dying(role: &str, tick: u32, transport: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let id = game_id(&format!("doomed-{transport}"));
-    let cmd = agent_cmd("--crash-at-tick 5 --crash-on-resume");
+    let id = game_id(&format!("doomed-{role}-{transport}"));
+    let flag = format!("--{role}-cmd");
+    let cmd = agent_cmd(&format!("--crash-at-tick {tick} --crash-on-resume"));
     let o = peg(
         &[
             "run",
@@ -188,14 +194,16 @@ fn keeps_dying(transport: &str) {
             "2",
             "--transport",
             transport,
-            "--evader-cmd",
+            &flag,
             &cmd,
         ],
         dir.path(),
     );
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "a failed game exits 1: {err}");
-    assert!(err.contains("evader") && err.contains("giving up"), "{err}");
+    assert!(err.contains(&format!("the {role} is lost")), "{err}");
+    assert!(err.contains(&format!("the {role} process")), "{err}");
+    assert!(err.contains("giving up"), "{err}");
     assert!(err.contains("allows 2 restarts"), "{err}");
     assert_clean(&id);
 }

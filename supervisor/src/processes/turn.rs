@@ -101,13 +101,14 @@ impl<L: Link> MultiProcess<L> {
 
     /// Restarts the seats `idx` that died without answering (from their
     /// last committed state) and asks them `asks` again; `Some` of them
-    /// with the time each death was noticed, `None` when none died.
+    /// with the time each death was noticed, `None` when none died. A
+    /// restart that gives up is `Err((k, why))`: `asks[k]`'s agent is lost.
     fn restart_dead(
         &mut self,
         idx: &[usize],
         asks: &[(AgentRole, Observation)],
         seq: u64,
-    ) -> Result<Option<Vec<(usize, Instant)>>, String> {
+    ) -> Result<Option<Vec<(usize, Instant)>>, GaveUp> {
         let mut dead = Vec::new();
         for (k, &i) in idx.iter().enumerate() {
             self.seats[i].drain(&mut self.link, i, seq);
@@ -125,10 +126,11 @@ impl<L: Link> MultiProcess<L> {
             let at = self.procs[self.seats[i].proc].exited_at;
             noticed.push((i, at.unwrap_or_else(Instant::now)));
             self.seats[i].crashes += 1;
-            self.restart(i, &why, EventKind::CrashRestart, None)?;
+            self.restart(i, &why, EventKind::CrashRestart, None)
+                .map_err(|e| (k, e))?;
             self.link
                 .send(i, &wire::obs_msg(&asks[k].1, seq))
-                .map_err(|e| format!("observation not sent after the restart: {e}"))?;
+                .map_err(|e| (k, format!("observation not sent after the restart: {e}")))?;
         }
         Ok(Some(noticed))
     }
@@ -240,6 +242,10 @@ impl<L: Link> MultiProcess<L> {
     }
 }
 
+/// A restart that gave up: the index in the turn's asks of the agent that
+/// is lost, and why.
+type GaveUp = (usize, String);
+
 impl<L: Link> Players for MultiProcess<L> {
     fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
         self.decide_all(&[(role, *obs)])
@@ -251,6 +257,19 @@ impl<L: Link> Players for MultiProcess<L> {
         let lost = |why: String| -> Answers {
             asks.iter()
                 .map(|_| Err(PlayerFault::Lost(why.clone())))
+                .collect()
+        };
+        // `asks[k]`'s agent is lost (its restart gave up); the game ends on
+        // it, so the others' answers no longer matter.
+        let lost_one = |k: usize, why: String| -> Answers {
+            (0..asks.len())
+                .map(|j| {
+                    Err(if j == k {
+                        PlayerFault::Lost(why.clone())
+                    } else {
+                        PlayerFault::Missed
+                    })
+                })
                 .collect()
         };
         if let Err(e) = self.serve_requests() {
@@ -291,7 +310,7 @@ impl<L: Link> Players for MultiProcess<L> {
             match self.restart_dead(&idx, asks, seq) {
                 Ok(None) => break waited,
                 Ok(Some(noticed)) => recovering.extend(noticed),
-                Err(e) => return lost(e),
+                Err((k, e)) => return lost_one(k, e),
             }
             restarted = true;
             sent = Instant::now();
@@ -304,7 +323,7 @@ impl<L: Link> Players for MultiProcess<L> {
         }
         let mut slowest = 0u64;
         let mut hung = Vec::new();
-        let out: Answers = idx
+        let mut out: Answers = idx
             .iter()
             .map(|&i| self.collect(i, seq, &waited, &mut slowest, &mut hung))
             .collect();
@@ -317,7 +336,10 @@ impl<L: Link> Players for MultiProcess<L> {
                 self.seats[i].missed_in_row
             );
             if let Err(e) = self.restart(i, &why, EventKind::HangRestart, None) {
-                return lost(e);
+                if let Some(k) = idx.iter().position(|&j| j == i) {
+                    out[k] = Err(PlayerFault::Lost(e));
+                }
+                return out;
             }
         }
         if out.iter().all(Result::is_ok) && !restarted {
