@@ -31,6 +31,26 @@ impl Parent {
         // SAFETY: getppid has no preconditions.
         unsafe { libc::getppid() != self.pid }
     }
+
+    /// Whether the parent is gone within `wait`. The death signal comes
+    /// when the parent *thread* that forked this process ends: a SIGKILLed
+    /// supervisor's threads end one by one, so a child forked from one of
+    /// its threads gets the signal while it is re-parented to another
+    /// thread of the same dying process, and `getppid` still names it for
+    /// a moment. Without this wait such a child took its supervisor for
+    /// alive and left the game's domain behind.
+    pub fn gone_within(&self, wait: Duration) -> bool {
+        let until = Instant::now() + wait;
+        loop {
+            if self.gone() {
+                return true;
+            }
+            if Instant::now() >= until {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
 }
 
 /// Makes the death of the parent (the supervisor) a stop request: the
@@ -66,12 +86,14 @@ impl Domain {
     pub fn remove_if_abandoned(&self) -> bool {
         let path = self.root().join(LOCK_FILE);
         let Ok(file) = File::options().write(true).open(&path) else {
-            return false; // removed already, or never claimed
+            tracing::debug!(game = %self.game(), "no owner lock: removed already, or never claimed");
+            return false;
         };
         let until = Instant::now() + LOCK_WAIT;
         while !try_lock(&file) {
             if Instant::now() >= until {
-                return false; // an owner is alive
+                tracing::debug!(game = %self.game(), "the owner lock is held: an owner is alive");
+                return false;
             }
             std::thread::sleep(Duration::from_millis(1));
         }
@@ -83,6 +105,7 @@ impl Domain {
             _ => false,
         };
         if !same {
+            tracing::debug!(game = %self.game(), "the owner lock was replaced: a new game owns the id");
             return false;
         }
         let alive = self.remove_stale_nodes();

@@ -6,7 +6,11 @@
 //! its causes, exit 2 ([`exit_child`]); [`message`] is also how `peg`
 //! prints its errors.
 
-use crate::{Domain, Parent, install_stop_signals, stop_with_parent};
+use crate::{Domain, Parent, install_stop_signals, stop_requested, stop_with_parent};
+use std::time::Duration;
+
+/// How long a child stopped by a signal waits to see its parent gone.
+const PARENT_WAIT: Duration = Duration::from_millis(200);
 use std::process::ExitCode;
 
 /// Starts a child process: `tracing` to stderr (`RUST_LOG` filters it),
@@ -40,7 +44,10 @@ pub fn exit_child(
     ran: Result<(), &(dyn std::error::Error + 'static)>,
 ) -> ExitCode {
     if let Some(domain) = game.and_then(|g| Domain::new(g).ok()) {
-        let _ = (parent.gone() && domain.remove_if_abandoned()) || domain.remove_if_unclaimed();
+        // A stop by signal may be the supervisor dying: give its threads
+        // the moment they take to end (`Parent::gone_within`).
+        let gone = parent.gone() || (stop_requested() && parent.gone_within(PARENT_WAIT));
+        let _ = (gone && domain.remove_if_abandoned()) || domain.remove_if_unclaimed();
     }
     match ran {
         Ok(()) => ExitCode::SUCCESS,
