@@ -219,7 +219,7 @@ impl KnownMap {
             }
             if code != BLOCKED {
                 self.enterable += 1;
-                self.covered += u32::from(self.extra[i] >> RADII_SHIFT != 0);
+                self.covered += u32::from(self.covering_radii(i) != 0);
             }
             if code != GO {
                 self.changed.push(i);
@@ -279,7 +279,7 @@ impl KnownMap {
         {
             if self.known[i] != UNKNOWN {
                 self.enterable -= 1;
-                self.covered -= u32::from(self.extra[i] >> RADII_SHIFT != 0);
+                self.covered -= u32::from(self.covering_radii(i) != 0);
             }
             self.known[i] = BLOCKED;
             self.extra[i] = INF;
@@ -309,6 +309,11 @@ impl KnownMap {
         }
         // A cell can lie in at most (2 x 3 + 1)^2 = 49 radii of 3 cells.
         *e = ((count + 1).min(SURCHARGE_MASK) << RADII_SHIFT) | (*e & SURCHARGE_MASK);
+    }
+
+    /// How many known radii cover passable cell `i`.
+    fn covering_radii(&self, i: usize) -> u32 {
+        self.extra[i] >> RADII_SHIFT
     }
 
     /// The known enterable cells and how many of them lie inside some

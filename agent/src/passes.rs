@@ -5,14 +5,17 @@
 //! greedy step when no obstacle is in the 9 x 9. What calls them, and the
 //! agent's memory, is `crate::agent`; this module only scores and picks.
 
-use crate::agent::AgentConfig;
 use crate::agent::{
-    Agent, Aim, BAD_SCORE, FORBIDDEN_SCORE, ObstacleOut, PassSnapshot, Snapshot, TIE, circular_mean,
+    Agent, AgentConfig, Aim, BAD_SCORE, FORBIDDEN_SCORE, ObstacleOut, PassSnapshot, Snapshot, TIE,
+    circular_mean,
 };
 use crate::maps::{self, CELLS, Map, Maps, PursuerMix};
 use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Percept};
+use crate::window::{PERCEPT_RADIUS, Window};
+use peg_world::scenario::{AgentRole, SeparationWeights};
+use peg_world::{Cell, Move, ObstacleType};
 
 /// What both passes of a decision read of the window (`SPEC §4`): the
 /// metarule and the systems it fires, the percept zone's measures, and
@@ -24,9 +27,6 @@ pub(crate) struct PassInputs {
     pub(crate) percept: Percept,
     pub(crate) heights: [f32; CELLS],
 }
-use crate::window::{PERCEPT_RADIUS, Window};
-use peg_world::scenario::{AgentRole, SeparationWeights};
-use peg_world::{Cell, Move, ObstacleType};
 
 impl Agent {
     /// The pursuer mix and probability map of an evader with intel (`SPEC §6.3`).
