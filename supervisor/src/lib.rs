@@ -8,19 +8,17 @@
 
 pub mod bench;
 mod child;
-pub mod game;
-pub mod learning;
 pub mod mcap_export;
 pub mod processes;
-pub mod referee;
-pub mod reference;
-pub mod replay;
-pub mod result;
 pub mod snapshot;
 pub mod stats;
 pub mod sweep;
 pub mod transport;
 
-pub use game::{GameError, GameOptions, GameReport, InProcess, Observer, play};
-pub use referee::{Outcome, PlayerFault, Players, Proposal, Referee, RefereeError};
-pub use result::GameResult;
+// The game core lives in `peg-game`; its modules are re-exported under
+// their old paths so `peg_supervisor::referee::Tick` and the like still name them.
+pub use peg_game::{
+    GameError, GameOptions, GameReport, GameResult, InProcess, Observer, Outcome, PlayerFault,
+    Players, Proposal, Referee, RefereeError, play,
+};
+pub use peg_game::{game, learning, referee, reference, replay, result};

@@ -279,17 +279,28 @@ fn decision_code_sees_only_its_window() {
     );
 }
 
-/// The crates that hold the model: they must build without any transport.
-const MODEL_CRATES: [&str; 4] = ["world", "agent", "learner", "viz"];
+/// The crates that hold the model and the game core, as (package, folder):
+/// they must build without any transport.
+const MODEL_CRATES: [(&str, &str); 5] = [
+    ("peg-world", "world"),
+    ("peg-agent", "agent"),
+    ("peg-learner", "learner"),
+    ("peg-viz", "viz"),
+    ("peg-game", "supervisor/game"),
+];
 
-/// Dependencies that carry a transport, a process or a command line.
-const TRANSPORT_DEPS: [&str; 6] = [
+/// Dependencies that carry a transport, a process, sockets or a command
+/// line.
+const TRANSPORT_DEPS: [&str; 9] = [
     "iceoryx2",
     "iceoryx2-log",
     "bincode",
     "clap",
+    "libc",
     "peg-ipc",
     "peg-protocol",
+    "peg-hosts",
+    "peg-supervisor",
 ];
 
 /// The names in a manifest's `[dependencies]` table (not dev or build
@@ -312,20 +323,23 @@ fn dependencies(manifest: &str) -> Vec<String> {
 }
 
 /// The folder of a workspace crate from its package name (`peg-world` is
-/// `world/`), if it is one of the model crates.
+/// `world/`, `peg-game` is `supervisor/game/`), if it is one of the model
+/// crates.
 fn model_folder(package: &str) -> Option<&'static str> {
-    let name = package.strip_prefix("peg-")?;
-    MODEL_CRATES.into_iter().find(|c| *c == name)
+    MODEL_CRATES
+        .into_iter()
+        .find(|(name, _)| *name == package)
+        .map(|(_, folder)| folder)
 }
 
 #[test]
 fn model_crates_depend_on_no_transport() {
     let root = repo_root();
     let mut bad = Vec::new();
-    for krate in MODEL_CRATES {
+    for (krate, folder) in MODEL_CRATES {
         // Follow the model crates' dependencies on each other, so a
         // transport cannot come in through another peg crate either.
-        let mut todo = vec![krate];
+        let mut todo = vec![folder];
         let mut seen = BTreeSet::new();
         while let Some(c) = todo.pop() {
             if !seen.insert(c) {
@@ -342,13 +356,13 @@ fn model_crates_depend_on_no_transport() {
             );
             for d in deps {
                 if TRANSPORT_DEPS.contains(&d.as_str()) {
-                    bad.push(format!("peg-{krate} needs {d} (through {c}/Cargo.toml)"));
+                    bad.push(format!("{krate} needs {d} (through {c}/Cargo.toml)"));
                 }
                 if let Some(next) = model_folder(&d) {
                     todo.push(next);
                 } else if d.starts_with("peg-") {
                     bad.push(format!(
-                        "peg-{krate} depends on {d}, which is not a model crate"
+                        "{krate} depends on {d}, which is not a model crate"
                     ));
                 }
             }
@@ -367,6 +381,7 @@ fn the_scanners_find_what_they_look_for() {
                     png = \"0.18\"\n# iceoryx2 once\n[dev-dependencies]\nclap = \"4\"\n";
     assert_eq!(dependencies(manifest), ["serde", "png"]);
     assert_eq!(model_folder("peg-agent"), Some("agent"));
+    assert_eq!(model_folder("peg-game"), Some("supervisor/game"));
     assert_eq!(model_folder("peg-ipc"), None);
 
     assert!(names_whole_terrain("fn f(t: &Terrain) {"));

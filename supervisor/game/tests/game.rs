@@ -1,9 +1,9 @@
 //! The in-process host: snapshots through the observer hook, and replay
 //! records that read back.
 
-use peg_supervisor::game::{GameOptions, InProcess, Observer, play};
-use peg_supervisor::referee::Tick;
-use peg_supervisor::result::{EndRecord, ReplayHeader, TickRecord};
+use peg_game::game::{GameOptions, InProcess, Observer, play};
+use peg_game::referee::Tick;
+use peg_game::result::{EndRecord, ReplayHeader, TickRecord};
 use peg_world::Scenario;
 use peg_world::scenario::{AgentRole, Mode};
 

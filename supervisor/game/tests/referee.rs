@@ -2,11 +2,11 @@
 //! hand-made terrains.
 
 use peg_agent::{Intel, Observation, StepKind};
-use peg_supervisor::referee::{
+use peg_game::referee::{
     Action, HASH_PREFIX, PlayerFault, Players, Proposal, Referee, ReferenceCount, ReferenceTally,
     Rejection, obstacles_near, reference_count, validate,
 };
-use peg_supervisor::{GameOptions, Outcome};
+use peg_game::{GameOptions, Outcome};
 use peg_world::scenario::{AgentRole, GameAgent, Intel as IntelPeriods, Mode};
 use peg_world::{Cell, Level, Move, Terrain};
 use sha2::{Digest, Sha256};
@@ -402,7 +402,7 @@ fn in_process_games_are_deterministic() {
     };
     let terrain = peg_world::build_terrain(&s, "test").unwrap();
     let play = |s: &peg_world::Scenario| {
-        peg_supervisor::play(s, &terrain, "test", &GameOptions::default(), &mut ()).unwrap()
+        peg_game::play(s, &terrain, "test", &GameOptions::default(), &mut ()).unwrap()
     };
     let a = play(&s);
     let b = play(&s);

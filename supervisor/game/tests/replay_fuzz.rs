@@ -2,8 +2,8 @@
 //! swapped, cut or with bytes flipped is an error naming the line, never
 //! a panic; the untouched replay still parses (the property is not empty).
 
-use peg_supervisor::game::GameOptions;
-use peg_supervisor::replay;
+use peg_game::game::GameOptions;
+use peg_game::replay;
 use peg_world::{Scenario, build_terrain};
 use proptest::prelude::*;
 use std::sync::OnceLock;
@@ -26,7 +26,7 @@ fn recorded() -> &'static str {
             record: true,
             ..GameOptions::default()
         };
-        let r = peg_supervisor::play(&s, &t, "fuzz.toml", &opts, &mut ()).unwrap();
+        let r = peg_game::play(&s, &t, "fuzz.toml", &opts, &mut ()).unwrap();
         String::from_utf8(r.replay.unwrap().to_jsonl()).unwrap()
     })
 }
