@@ -3,9 +3,9 @@
 //! multi-process game they start (`peg_supervisor::processes`).
 
 use anyhow::{Context, Result};
+use peg_supervisor::Transport;
 use peg_supervisor::game::{GameOptions, GameReport};
 use peg_supervisor::processes::{self, Commands, Launch, ProcessError};
-use peg_supervisor::transport::Transport;
 use peg_world::{Scenario, Terrain};
 use std::time::Duration;
 
@@ -92,7 +92,7 @@ pub fn play(
     peg_ipc::install_stop_signals();
     let deadline = opts.deadline.unwrap_or(Duration::from_secs(2));
     let launch = layout.launch(&opts.game, deadline)?;
-    match peg_supervisor::transport::play(transport, scenario, terrain, label, opts, &launch) {
+    match peg_supervisor::processes::play(transport, scenario, terrain, label, opts, &launch) {
         Ok((report, stats)) => {
             let o = stats.overhead.summary();
             tracing::info!(

@@ -1,24 +1,22 @@
 //! # peg-supervisor
 //!
-//! The library half of the `peg` command: the referee (`SPEC §8`), the
-//! in-process game host, and the result and replay records (CONTRACT).
-//! The binary (`src/main.rs`) adds the command line.
+//! The `peg` command (`src/main.rs`, one file a command in `commands/`) and
+//! the little library it has of its own: the mental-map snapshots of a game
+//! (`snapshot`) and MCAP export of a replay (`mcap_export`). The game core
+//! (`peg-game`), the process hosts (`peg-hosts`) and the lab (`peg-lab`)
+//! are re-exported under their old module paths, so `peg_supervisor::referee`
+//! and the like still name them.
 //!
-//! It must not contain model logic that belongs to world or agent.
+//! It must not contain model logic that belongs to world or agent, nor
+//! logic of a game, a host or an experiment: those crates own it.
 
-pub mod bench;
-mod child;
 pub mod mcap_export;
-pub mod processes;
 pub mod snapshot;
-pub mod stats;
-pub mod sweep;
-pub mod transport;
 
-// The game core lives in `peg-game`; its modules are re-exported under
-// their old paths so `peg_supervisor::referee::Tick` and the like still name them.
 pub use peg_game::{
     GameError, GameOptions, GameReport, GameResult, InProcess, Observer, Outcome, PlayerFault,
     Players, Proposal, Referee, RefereeError, play,
 };
 pub use peg_game::{game, learning, referee, reference, replay, result};
+pub use peg_hosts::{Transport, processes};
+pub use peg_lab::{bench, stats, sweep};

@@ -1,17 +1,9 @@
 //! `peg`: the command users run (CONTRACT, `docs/cli.md`: "Commands").
 
-mod bench_cmd;
-mod ctl_cmd;
-mod fis_cmd;
+mod commands;
 mod layout_args;
-mod learn_cmd;
 mod output;
-mod plan_cmd;
-mod render_cmd;
-mod replay_cmd;
-mod run_cmd;
 mod scenario_args;
-mod sweep_cmd;
 mod watch;
 
 use clap::{Parser, Subcommand};
@@ -27,23 +19,23 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one game (modes single and pe; world and agents as processes, or --in-process) and print its result.
-    Run(run_cmd::RunArgs),
+    Run(commands::run::RunArgs),
     /// Run the same game N times, each run learning from the previous one's values.
-    Learn(learn_cmd::LearnArgs),
+    Learn(commands::learn::LearnArgs),
     /// Decision latency, turn overhead and wall time, multi-process against in process.
-    Bench(bench_cmd::BenchArgs),
+    Bench(commands::bench::BenchArgs),
     /// Many in-process games over a grid of scenario settings and seeds, as CSV rows (resumable).
-    Sweep(sweep_cmd::SweepArgs),
+    Sweep(commands::sweep::SweepArgs),
     /// Full-knowledge reference paths of one agent: shortest, fastest, safest (docs/plan.md).
-    Plan(plan_cmd::PlanArgs),
+    Plan(commands::plan::PlanArgs),
     /// Terrain pictures only: terrain.png (2D map) and terrain3d.png (3D view).
-    Render(render_cmd::RenderArgs),
+    Render(commands::render::RenderArgs),
     /// Re-render a recorded game (map.png, distance.png, game.gif), check it, export MCAP.
-    Replay(replay_cmd::ReplayArgs),
+    Replay(commands::replay::ReplayArgs),
     /// Act on a running game: status, restart an agent, replace an agent by another program.
-    Ctl(ctl_cmd::CtlArgs),
+    Ctl(commands::ctl::CtlArgs),
     /// Fuzzy inference systems: export the built-in ones, evaluate a .fis file.
-    Fis(fis_cmd::FisArgs),
+    Fis(commands::fis::FisArgs),
 }
 
 fn main() -> ExitCode {
@@ -58,15 +50,15 @@ fn main() -> ExitCode {
     peg_ipc::process::init_logs();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(a) => run_cmd::run(a),
-        Command::Render(a) => render_cmd::run(a),
-        Command::Plan(a) => plan_cmd::run(a),
-        Command::Bench(a) => bench_cmd::run(a),
-        Command::Learn(a) => learn_cmd::run(a),
-        Command::Sweep(a) => sweep_cmd::run(a),
-        Command::Replay(a) => replay_cmd::run(a),
-        Command::Ctl(a) => ctl_cmd::run(a),
-        Command::Fis(a) => fis_cmd::run(a),
+        Command::Run(a) => commands::run::run(a),
+        Command::Render(a) => commands::render::run(a),
+        Command::Plan(a) => commands::plan::run(a),
+        Command::Bench(a) => commands::bench::run(a),
+        Command::Learn(a) => commands::learn::run(a),
+        Command::Sweep(a) => commands::sweep::run(a),
+        Command::Replay(a) => commands::replay::run(a),
+        Command::Ctl(a) => commands::ctl::run(a),
+        Command::Fis(a) => commands::fis::run(a),
     };
     match result {
         Ok(code) => code,

@@ -2,12 +2,15 @@
 //! over crossterm). The map shows the area around the agents (terrain
 //! classes, obstacles, destinations, the paths so far, the agents), the
 //! panel the tick, each agent's cell, moves, violations, last step kind
-//! and decision latency.
+//! and decision latency. `peg ctl watch` draws a running multi-process
+//! game the same way from its committed states (cells only: the panel
+//! then leaves out what the state does not carry).
 //!
 //! The terminal is restored when the game ends, on an error, on a panic
 //! (hook) and when the user stops the game (`q`, `Esc`, Ctrl-C, or SIGINT
 //! from outside: exit 130).
 
+use peg_hosts::state::Committed;
 use peg_supervisor::game::{InProcess, Observer};
 use peg_supervisor::referee::{Action, Tick};
 use peg_supervisor::{Outcome, result::KindRecord};
@@ -55,6 +58,9 @@ pub struct WatchState<'t> {
     pub tick: u32,
     pub agents: Vec<AgentView>,
     pub outcome: Option<Outcome>,
+    /// Whether violations, step kinds and decision times are known (an
+    /// in-process game); a watched game's states carry cells only.
+    pub counts: bool,
 }
 
 impl<'t> WatchState<'t> {
@@ -84,6 +90,27 @@ impl<'t> WatchState<'t> {
             tick: 0,
             agents,
             outcome: None,
+            counts: true,
+        }
+    }
+
+    /// Takes in a committed state of a watched game: the cells, the tick
+    /// and the outcome. Ticks it skipped leave gaps in the paths.
+    pub fn place(&mut self, c: &Committed) {
+        self.counts = false;
+        self.tick = c.tick;
+        self.outcome = c.outcome;
+        for &(role, cell) in &c.cells {
+            let Some(v) = self.agents.iter_mut().find(|v| v.role == role) else {
+                continue;
+            };
+            if v.position != cell {
+                v.moves += 1;
+            }
+            v.position = cell;
+            if v.path.last() != Some(&cell) {
+                v.path.push(cell);
+            }
         }
     }
 
@@ -298,6 +325,10 @@ fn draw_panel(f: &mut Frame<'_>, area: Rect, s: &WatchState<'_>) {
         if let Some(d) = a.destination {
             lines.push(Line::from(format!("  destination ({}, {})", d.x, d.y)));
         }
+        if !s.counts {
+            lines.push(Line::from(format!("  moves seen {}", a.moves)));
+            continue;
+        }
         lines.push(Line::from(format!(
             "  moves {}  violations {}",
             a.moves, a.violations
@@ -307,6 +338,10 @@ fn draw_panel(f: &mut Frame<'_>, area: Rect, s: &WatchState<'_>) {
             "  decision p50 {:.1} us, p99 {:.1} us",
             a.p50_us, a.p99_us
         )));
+    }
+    if !s.counts {
+        lines.push(Line::from(""));
+        lines.push(Line::from("watching: cells from the game's state"));
     }
     lines.push(Line::from(""));
     if let Some(o) = s.outcome {
@@ -363,12 +398,18 @@ impl<'t> Watch<'t> {
     }
 
     /// Takes over the terminal (alternate screen, raw mode). Refuses when
-    /// standard output is not a terminal.
-    pub fn start(view: TerrainView<'t>, s: &Scenario, label: &str) -> anyhow::Result<Self> {
+    /// standard output is not a terminal, naming `who` asked and what to
+    /// do instead (`otherwise`).
+    pub fn start(
+        view: TerrainView<'t>,
+        s: &Scenario,
+        label: &str,
+        who: &str,
+        otherwise: &str,
+    ) -> anyhow::Result<Self> {
         if !std::io::stdout().is_terminal() {
             anyhow::bail!(
-                "--watch: standard output is not a terminal; run it in a terminal, \
-                 or leave --watch out (--out DIR and `peg replay` show a game afterwards)"
+                "{who}: standard output is not a terminal; run it in a terminal, or {otherwise}"
             );
         }
         let prev = std::panic::take_hook();
@@ -413,8 +454,21 @@ impl<'t> Watch<'t> {
         }
     }
 
+    /// Draws a committed state of a watched game (at most every 30 ms,
+    /// and the last one). Returns whether the user asked to stop.
+    pub fn show(&mut self, c: &Committed) -> bool {
+        self.state.place(c);
+        let due = self
+            .last_draw
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(30));
+        if due || c.outcome.is_some() {
+            self.redraw();
+        }
+        self.stop_requested()
+    }
+
     /// True when the user asked to stop (key or signal); drains key events.
-    fn stop_requested(&self) -> bool {
+    pub fn stop_requested(&self) -> bool {
         use crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
         if STOP.load(Ordering::SeqCst) {
             return true;

@@ -13,9 +13,9 @@
 //! time and private memory on a 300 x 300 and a 3000 x 3000 terrain.
 
 use peg_supervisor::game::{self, GameOptions};
+use peg_supervisor::processes::play_with;
 use peg_supervisor::processes::{Commands, Launch, MultiProcess, ShmLink};
 use peg_supervisor::referee::Players;
-use peg_supervisor::transport::play_with;
 use peg_tests::bin;
 use peg_world::{Scenario, build_terrain};
 use std::time::{Duration, Instant};

@@ -514,11 +514,11 @@ impl<'t> Referee<'t> {
         }
     }
 
-    /// Plays one tick (`SPEC §8`) in four phases: [`Referee::observe`]
+    /// Plays one tick (`SPEC §8`) in four phases: `Referee::observe`
     /// builds the observations from the committed state for every agent
-    /// not pausing, [`Referee::collect`] gets their proposals,
-    /// [`Referee::apply`] validates them and applies every move together,
-    /// and [`Referee::judge`] decides capture, arrival, `stuck` and
+    /// not pausing, `Referee::collect` gets their proposals,
+    /// `Referee::apply` validates them and applies every move together,
+    /// and `Referee::judge` decides capture, arrival, `stuck` and
     /// `max_ticks`.
     pub fn step(&mut self, players: &mut impl Players) -> Result<Tick, RefereeError> {
         if let Some(o) = self.outcome {

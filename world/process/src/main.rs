@@ -151,10 +151,6 @@ fn run(args: &Args) -> Result<()> {
             woke = true;
             stop |= a.id.as_value() == world_event::STOP;
         })?;
-        if stop || peg_ipc::stop_requested() {
-            tracing::info!("stop");
-            return Ok(());
-        }
         if woke {
             last = Instant::now();
             // Attach requests: hand the history (the terrain) to new
@@ -174,7 +170,15 @@ fn run(args: &Args) -> Result<()> {
                     .send_copy(*c)
                     .map_err(|e| peg_ipc::IpcError::iox("state send", e))?;
             }
-        } else if last.elapsed() > idle {
+        }
+        // After the commits: the supervisor commits the game's last state
+        // and then stops the world, often in one wake-up, and a watcher
+        // must still see that state.
+        if stop || peg_ipc::stop_requested() {
+            tracing::info!("stop");
+            return Ok(());
+        }
+        if !woke && last.elapsed() > idle {
             bail!("no word from the supervisor for {} s", args.idle_timeout_s);
         }
     }

@@ -1,5 +1,5 @@
 //! The multi-process host (`docs/processes.md`): one process per role, the
-//! same [`crate::Referee`] as in process, over either transport: a [`Link`]
+//! same [`peg_game::Referee`] as in process, over either transport: a [`Link`]
 //! carries the messages ([`ShmLink`]: iceoryx2 shared memory and a world
 //! process; [`UdsLink`]: Unix sockets, the terrain sent by the supervisor).
 //! Everything else is the host's, the same over both: attach, turns and
@@ -31,10 +31,12 @@
 //! observation out, every answer in; the game's end), [`restart`] (dead,
 //! hung or replaced agents, a dead world), [`ctl`] (`peg ctl` requests at
 //! tick boundaries) and [`proc`] (a child process); the transports are
-//! [`link`] (the trait and the wait over it), [`shm`] and [`uds`].
+//! [`link`] (the trait and the wait over it), [`shm`] and [`uds`];
+//! [`play`] plays a whole game over the transport a user chose.
 
 mod ctl;
 mod link;
+mod play;
 mod proc;
 mod restart;
 mod shm;
@@ -46,6 +48,7 @@ use ctl::CtlServer;
 pub use ctl::ctl_request;
 pub use link::Link;
 use link::{Bytes, Inbound, wait_until};
+pub use play::{Transport, play, play_with};
 pub(crate) use proc::{Proc, reap_within};
 pub use shm::ShmLink;
 pub use uds::UdsLink;
@@ -53,19 +56,19 @@ pub use uds::UdsLink;
 /// The host over Unix sockets (`--transport uds`).
 pub type UdsHost = MultiProcess<UdsLink>;
 
-use crate::game::{GameError, Host, Timing};
-use crate::learning;
-use crate::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
-use crate::result::DecisionUs;
-use crate::result::{EventKind, EventRecord};
-use crate::transport::{self, agent_err};
 use peg_agent::{AgentState, Observation};
+use peg_game::game::{GameError, Host, Timing};
+use peg_game::learning;
+use peg_game::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
+use peg_game::result::DecisionUs;
+use peg_game::result::{EventKind, EventRecord};
 use peg_ipc::{Domain, IpcError, Waited};
 use peg_learner::{Learner, Rates};
-use peg_protocol::shm::{GameState, MoveMsg, PROTOCOL, SchemaError, move_kind, outcome_code};
+use peg_protocol::shm::{GameState, MoveMsg, SchemaError, move_kind};
 use peg_protocol::wire;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain};
+use start::agent_err;
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
@@ -237,6 +240,8 @@ pub struct ProcessInfo {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Status {
     pub game: String,
+    /// `iceoryx2` or `uds`: a watcher needs iceoryx2 (the world's `state`).
+    pub transport: &'static str,
     pub tick: u32,
     pub processes: Vec<ProcessInfo>,
 }
@@ -407,7 +412,7 @@ pub struct TurnStats {
     /// was checked, and until every agent's hello.
     pub world_ready: Duration,
     pub started: Duration,
-    /// [`crate::transport::play_with`]: the game loop (learned values included), and the
+    /// [`play_with`]: the game loop (learned values included), and the
     /// stop (stop messages, reaping, removing the domain).
     pub played: Duration,
     pub stopped: Duration,

@@ -39,7 +39,7 @@ pub use store::{CsvOut, Existing, encode_rows, read_csv};
 pub use summary::{GroupSummary, Summary, summarise};
 pub use terrains::Terrains;
 
-use crate::game::GameError;
+use peg_game::game::GameError;
 use peg_world::scenario::AgentRole;
 use peg_world::{Scenario, ScenarioError};
 use sha2::{Digest, Sha256};

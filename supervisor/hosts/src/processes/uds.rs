@@ -76,7 +76,7 @@ impl Link for UdsLink {
             width: view.width(),
             height: view.height(),
             scenario_len: u32::try_from(scenario_text.len()).map_err(|_| {
-                crate::transport::scenario_err("the resolved scenario is too long".into())
+                super::start::scenario_err("the resolved scenario is too long".into())
             })?,
             digest,
         };

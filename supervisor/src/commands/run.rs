@@ -121,8 +121,8 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         );
     }
     let transport = match args.transport {
-        Some(RunTransport::Uds) => peg_supervisor::transport::Transport::Uds,
-        _ => peg_supervisor::transport::Transport::Iceoryx2,
+        Some(RunTransport::Uds) => peg_supervisor::Transport::Uds,
+        _ => peg_supervisor::Transport::Iceoryx2,
     };
     let game_id = match args.game {
         Some(g) => {
@@ -152,7 +152,13 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     // The live view (--watch) watches the in-process host.
     let multi = !args.in_process && args.snapshot.is_empty() && !args.watch;
     let mut watch = if args.watch {
-        crate::watch::Watch::start(terrain.view(), &scenario, &r.label)?
+        crate::watch::Watch::start(
+            terrain.view(),
+            &scenario,
+            &r.label,
+            "--watch",
+            "leave --watch out (--out DIR and `peg replay` show a game afterwards)",
+        )?
     } else {
         crate::watch::Watch::off(terrain.view(), &scenario, &r.label)
     };
@@ -305,7 +311,7 @@ fn map(
     terrain: &peg_world::Terrain,
     report: &GameReport,
 ) -> image::RgbImage {
-    let markers: Vec<Marker> = crate::render_cmd::markers(scenario);
+    let markers: Vec<Marker> = crate::commands::render::markers(scenario);
     let paths: Vec<(&str, &[peg_world::Cell])> = report
         .paths
         .iter()

@@ -6,8 +6,8 @@
 use crate::output::write_all_atomically;
 use crate::scenario_args::ScenarioArgs;
 use anyhow::{Result, bail};
+use peg_supervisor::Transport as Tr;
 use peg_supervisor::bench::{self, BenchError, BenchOptions, BenchReport, BenchTimings};
-use peg_supervisor::transport::Transport as Tr;
 use peg_world::Mode;
 use std::fmt::Write as _;
 use std::io::IsTerminal;

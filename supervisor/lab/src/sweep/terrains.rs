@@ -2,7 +2,7 @@
 //! kept where games share them, with the reference paths per terrain.
 
 use super::{Game, Sweep, SweepError, run_parallel, scenario_message};
-use crate::result::{PlanRecord, Roles};
+use peg_game::result::{PlanRecord, Roles};
 use peg_world::{Scenario, ScenarioError, Terrain};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -120,7 +120,7 @@ impl Terrains {
         s: &Scenario,
         view: peg_world::TerrainView<'_>,
     ) -> Result<Roles<PlanRecord>, peg_agent::NetworkError> {
-        let goals = crate::reference::goals(s)?;
+        let goals = peg_game::reference::goals(s)?;
         let key = format!("{}\n{goals:?}", Sweep::terrain_key(s));
         let plans = || {
             self.plans
@@ -130,7 +130,7 @@ impl Terrains {
         if let Some(p) = plans().get(&key) {
             return Ok(p.clone());
         }
-        let p = crate::reference::game_references(s, view)?;
+        let p = peg_game::reference::game_references(s, view)?;
         plans().insert(key, p.clone());
         Ok(p)
     }

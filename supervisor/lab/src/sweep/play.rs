@@ -2,8 +2,8 @@
 //! that play many (and build terrains) in parallel.
 
 use super::{Game, Sweep, SweepError, Terrains, scenario_message};
-use crate::game::{self, GameOptions};
-use crate::result::GameResult;
+use peg_game::game::{self, GameOptions};
+use peg_game::result::GameResult;
 use peg_world::Terrain;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 

@@ -3,6 +3,8 @@
 //! end (final observations, learned values back).
 
 use super::*;
+use peg_learner::values;
+use peg_protocol::shm;
 
 /// One turn's answers, as `decide_all` returns them.
 type Answers = Vec<Result<Proposal, PlayerFault>>;
@@ -151,7 +153,7 @@ impl<L: Link> MultiProcess<L> {
                 s.missed_in_row = 0;
                 Err(PlayerFault::Refused(why))
             }
-            (Some(m), None) => match transport::proposal(&m, &mut s.timing, slowest) {
+            (Some(m), None) => match proposal(&m, &mut s.timing, slowest) {
                 Ok(p) => {
                     s.missed_in_row = 0;
                     Ok(p)
@@ -433,7 +435,7 @@ impl<L: Link> Host for MultiProcess<L> {
                 return Err(agent_err(role, why));
             };
             let l = self.seats[i].learn.as_mut().expect("a learning seat");
-            l.done = Some(transport::learned(&bytes, role, &self.identity, l.rates)?);
+            l.done = Some(learned(&bytes, role, &self.identity, l.rates)?);
         }
         Ok(())
     }
@@ -462,27 +464,7 @@ impl<L: Link> Host for MultiProcess<L> {
     }
 
     fn committed(&mut self, tick: &Tick) -> Result<(), GameError> {
-        let mut st = GameState {
-            protocol: PROTOCOL,
-            tick: tick.tick,
-            outcome: match tick.outcome {
-                None => outcome_code::RUNNING,
-                Some(crate::Outcome::Captured) => outcome_code::CAPTURED,
-                Some(crate::Outcome::Reached) => outcome_code::REACHED,
-                Some(crate::Outcome::Timeout) => outcome_code::TIMEOUT,
-                Some(crate::Outcome::Stuck) => outcome_code::STUCK,
-            },
-            ..GameState::default()
-        };
-        for a in tick.agents() {
-            let r = match a.role {
-                AgentRole::Rover => 0,
-                AgentRole::Evader => 1,
-                AgentRole::Pursuer => 2,
-            };
-            st.present |= 1 << r;
-            st.cells[r] = [a.position.x, a.position.y];
-        }
+        let st = crate::state::encode(tick);
         if let Some(w) = &mut self.world {
             self.link.commit(st);
             w.last_commit = Some(st);
@@ -490,4 +472,37 @@ impl<L: Link> Host for MultiProcess<L> {
         self.status.lock().expect("status lock").tick = tick.tick;
         Ok(())
     }
+}
+
+/// The learner in the value file bytes `role`'s agent sent back at the
+/// game's end, checked against `identity` and `rates`.
+pub(crate) fn learned(
+    bytes: &[u8],
+    role: AgentRole,
+    identity: &str,
+    rates: Rates,
+) -> Result<Learner, GameError> {
+    let name = role.name();
+    let label = Path::new(&shm::learned_service(name)).to_path_buf();
+    values::decode(bytes, &label)
+        .and_then(|f| values::check(f, &label, identity, name, rates))
+        .map_err(|e| agent_err(role, e.to_string()))
+}
+
+/// The referee's proposal in the answer `m`; its decision time goes into
+/// `timing` and raises `slowest` (ns) to it.
+pub(crate) fn proposal(
+    m: &MoveMsg,
+    timing: &mut Timing,
+    slowest: &mut u64,
+) -> Result<Proposal, SchemaError> {
+    let a = wire::answer(m)?;
+    *slowest = (*slowest).max(a.decision_ns);
+    timing.record(Duration::from_nanos(a.decision_ns.max(1)));
+    Ok(Proposal {
+        target: a.target,
+        kind: a.kind,
+        violations: a.violations,
+        delay_high: a.delay_high,
+    })
 }

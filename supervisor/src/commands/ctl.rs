@@ -2,11 +2,20 @@
 //! (CONTRACT: `peg ctl [--game ID] status|restart ROLE|replace ROLE --cmd "..."`).
 //! Restarts and replacements happen at the next tick boundary; the new
 //! process continues from the agent's state after its last answer, and the
-//! result and replay record it (`events`).
+//! result and replay record it (`events`). `watch` draws a running
+//! iceoryx2 game from its world's `state` service, read only.
 
+use crate::watch::Watch;
 use anyhow::{Context, Result, bail};
+use peg_hosts::state::Committed;
+use peg_hosts::watcher::StateWatcher;
 use peg_supervisor::processes;
+use peg_world::Scenario;
+use peg_world::scenario::Origin;
+use serde_json::json;
+use std::path::Path;
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 #[derive(Debug, clap::Args)]
 pub struct CtlArgs {
@@ -44,15 +53,25 @@ pub enum Action {
         #[arg(long, value_name = "CMD")]
         cmd: String,
     },
+    /// Draw the running game live from its world's committed states, read
+    /// only: the game never waits for a watcher (iceoryx2 games).
+    Watch {
+        /// Print each state seen as a JSON line
+        /// (`{"tick", "outcome", "agents": [{"role", "cell"}]}`) instead
+        /// of drawing; ticks the watcher fell behind on are skipped.
+        #[arg(long)]
+        lines: bool,
+    },
 }
 
 pub fn run(args: CtlArgs) -> Result<ExitCode> {
-    let base = std::path::Path::new(peg_ipc::BASE_DIR);
+    let base = Path::new(peg_ipc::BASE_DIR);
     let game = match args.game {
         Some(g) => g,
         None => only_game(base)?,
     };
     match args.action {
+        Action::Watch { lines } => watch(&game, base, lines),
         Action::Status { json } => {
             let v = request(&game, base, "status")?;
             if json {
@@ -90,8 +109,99 @@ pub fn run(args: CtlArgs) -> Result<ExitCode> {
     }
 }
 
+/// How long `watch` waits for the game's terrain.
+const WATCH_ATTACH: Duration = Duration::from_secs(10);
+/// How often `watch` looks for a new state.
+const WATCH_POLL: Duration = Duration::from_millis(5);
+/// How long `watch` goes without a state before it asks whether the
+/// game is still running.
+const WATCH_QUIET: Duration = Duration::from_secs(1);
+
+/// `peg ctl watch`: the game's states until it ends (or the user stops).
+fn watch(game: &str, base: &Path, lines: bool) -> Result<ExitCode> {
+    let status = request(game, base, "status")?;
+    if status["transport"].as_str() == Some("uds") {
+        bail!(
+            "game `{game}` runs over Unix sockets: only an iceoryx2 game has a world \
+             publishing its state (start it without --transport uds to watch it)"
+        );
+    }
+    let watcher = StateWatcher::open(game, Instant::now() + WATCH_ATTACH)?;
+    let ended = follow(&watcher, game, base, lines);
+    watcher.close();
+    ended
+}
+
+/// The watching loop over an attached watcher.
+fn follow(w: &StateWatcher, game: &str, base: &Path, lines: bool) -> Result<ExitCode> {
+    let (view, text) = w.terrain()?;
+    let label = format!("game `{game}`");
+    let origin = Origin {
+        label: format!("scenario of game `{game}`"),
+        dir: "/".into(),
+    };
+    let scenario = Scenario::parse(text, &origin)?;
+    let mut view = if lines {
+        None
+    } else {
+        Some(Watch::start(
+            view,
+            &scenario,
+            &label,
+            "peg ctl watch",
+            "print the states with --lines",
+        )?)
+    };
+    let mut quiet = Instant::now();
+    loop {
+        if let Some(c) = w.newest()? {
+            quiet = Instant::now();
+            let stop = match &mut view {
+                Some(v) => v.show(&c),
+                None => print_line(&c),
+            };
+            if c.outcome.is_some() {
+                if let Some(v) = &mut view {
+                    v.finish();
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
+            if stop {
+                return Ok(ExitCode::SUCCESS);
+            }
+        }
+        if view.as_ref().is_some_and(Watch::stop_requested) {
+            return Ok(ExitCode::SUCCESS);
+        }
+        if quiet.elapsed() >= WATCH_QUIET {
+            if processes::ctl_request(game, base, "status").is_err() {
+                drop(view);
+                bail!("game `{game}` ended before its last state was seen");
+            }
+            quiet = Instant::now();
+        }
+        std::thread::sleep(WATCH_POLL);
+    }
+}
+
+/// One state as a JSON line; `false`: printing never asks to stop.
+fn print_line(c: &Committed) -> bool {
+    let agents: Vec<_> = c
+        .cells
+        .iter()
+        .map(|(role, cell)| json!({"role": role.name(), "cell": [cell.x, cell.y]}))
+        .collect();
+    let line = json!({
+        "tick": c.tick,
+        "outcome": c.outcome.map(|o| o.name()),
+        "agents": agents,
+    });
+    println!("{line}");
+    false
+}
+
 /// Sends one request to the game and fails on an error answer.
-fn request(game: &str, base: &std::path::Path, line: &str) -> Result<serde_json::Value> {
+fn request(game: &str, base: &Path, line: &str) -> Result<serde_json::Value> {
     let answer = processes::ctl_request(game, base, line)
         .with_context(|| format!("game `{game}` is not running on this machine"))?;
     let v: serde_json::Value = serde_json::from_str(&answer)
@@ -104,7 +214,7 @@ fn request(game: &str, base: &std::path::Path, line: &str) -> Result<serde_json:
 
 /// The id of the one game whose control socket answers, for `peg ctl`
 /// without `--game`.
-fn only_game(base: &std::path::Path) -> Result<String> {
+fn only_game(base: &Path) -> Result<String> {
     let mut games = Vec::new();
     // iceoryx2 domains under `base`, socket folders of `--transport uds`.
     let uds_base = std::path::Path::new(peg_ipc::uds::SOCKET_BASE);

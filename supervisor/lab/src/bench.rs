@@ -31,12 +31,12 @@
 //! The top-level figures describe the first transport (iceoryx2 unless
 //! only uds is asked for); with two, `transports` has each one's.
 
-use crate::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
-use crate::processes::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
-use crate::referee::{PlayerFault, Players, Proposal, Tick};
-use crate::result::DecisionUs;
-use crate::transport::Transport;
 use peg_agent::Observation;
+use peg_game::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
+use peg_game::referee::{PlayerFault, Players, Proposal, Tick};
+use peg_game::result::DecisionUs;
+use peg_hosts::Transport;
+use peg_hosts::processes::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain, build_terrain};
@@ -348,8 +348,8 @@ fn add_decisions(acc: &mut [(AgentRole, Timing)], dec: &[(AgentRole, Timing)]) {
     }
 }
 
-type Played = (crate::GameReport, Timing, Vec<(AgentRole, Timing)>);
-type PlayedMulti = (crate::GameReport, TurnStats, Vec<(AgentRole, Timing)>);
+type Played = (peg_game::GameReport, Timing, Vec<(AgentRole, Timing)>);
+type PlayedMulti = (peg_game::GameReport, TurnStats, Vec<(AgentRole, Timing)>);
 
 fn play_in_process(
     s: &Scenario,
@@ -477,7 +477,7 @@ impl<H: Host> Host for TimedTurns<'_, H> {
 }
 
 /// Every recorded time of `t` in microseconds, once per count (for
-/// [`peg_viz::chart::latency_histogram`]), at the histogram's resolution.
+/// `peg_viz::chart::latency_histogram`), at the histogram's resolution.
 pub fn samples_us(t: &Timing) -> Vec<f64> {
     let h = t.histogram();
     let mut v = Vec::with_capacity(h.len() as usize);

@@ -2,6 +2,9 @@
 //! its terrain, attach each agent) and stopping it.
 
 use super::*;
+use peg_agent::AgentConfig;
+use peg_learner::values;
+use peg_world::scenario::GameAgent;
 
 impl MultiProcess<ShmLink> {
     /// Starts the world and the scenario's agents over iceoryx2 and waits
@@ -162,9 +165,10 @@ impl<L: Link> MultiProcess<L> {
         let t0 = Instant::now();
         let ours = terrain.view().digest();
         let link = L::open(launch, &portable(scenario).to_toml(), terrain)?;
-        let agents = transport::game_agents(scenario)?;
+        let agents = game_agents(scenario)?;
         let status = Arc::new(Mutex::new(Status {
             game: launch.game.clone(),
+            transport: L::NAME,
             tick: 0,
             processes: vec![ProcessInfo {
                 role: "supervisor".into(),
@@ -214,7 +218,7 @@ impl<L: Link> MultiProcess<L> {
         let attach_deadline = Instant::now() + launch.attach_timeout;
         for a in &agents {
             let role = a.role.name();
-            let start = transport::start_values(scenario, a.role, learners, &host.identity)?;
+            let start = start_values(scenario, a.role, learners, &host.identity)?;
             let link_args = host.link.open_seat(role, start.is_some())?;
             let (learn, start_learner) = match start {
                 Some((rates, learner, start)) => (
@@ -444,4 +448,59 @@ impl<L: Link> MultiProcess<L> {
             _ => Err(ProcessError::Interrupted),
         }
     }
+}
+
+/// The scenario's agents, in the order the hosts seat them.
+pub(crate) fn game_agents(scenario: &Scenario) -> Result<Vec<GameAgent>, GameError> {
+    scenario
+        .game_agents()
+        .map_err(|(field, message)| GameError::Scenario {
+            label: "scenario".into(),
+            field,
+            message,
+        })
+}
+
+/// A problem with the scenario's name field (its learning identity).
+pub(crate) fn scenario_err(message: String) -> GameError {
+    GameError::Scenario {
+        label: "scenario".into(),
+        field: "name".into(),
+        message,
+    }
+}
+
+/// A game error of `role`'s agent.
+pub(crate) fn agent_err(role: AgentRole, message: String) -> GameError {
+    GameError::Agent {
+        role: role.name().to_string(),
+        message,
+    }
+}
+
+/// A learning agent's start, or `None` for an agent that does not learn:
+/// its rates, the learner the in-process agent would start from (the one
+/// in `learners`, else new values from its own stream) and that learner's
+/// value file bytes under `identity`.
+pub(crate) fn start_values(
+    scenario: &Scenario,
+    role: AgentRole,
+    learners: &[(AgentRole, Learner)],
+    identity: &str,
+) -> Result<Option<(Rates, Learner, Vec<u8>)>, GameError> {
+    let Some((rates, cfg)) =
+        AgentConfig::from_scenario(scenario, role).and_then(|cfg| Some((cfg.learning?, cfg)))
+    else {
+        return Ok(None);
+    };
+    let name = role.name();
+    let learner = learners
+        .iter()
+        .find(|(r, _)| *r == role)
+        .map(|(_, l)| l.clone())
+        .or_else(|| cfg.new_learner())
+        .ok_or_else(|| scenario_err(format!("the {name} has no learner")))?;
+    let start =
+        values::encode(&learner, identity, name).map_err(|e| scenario_err(e.to_string()))?;
+    Ok(Some((rates, learner, start)))
 }

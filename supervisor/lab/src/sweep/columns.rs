@@ -1,7 +1,7 @@
 //! The CSV's columns, and a game's result as a row in them.
 
 use super::{Game, Sweep};
-use crate::result::{AgentResult, GameResult, PlanRecord};
+use peg_game::result::{AgentResult, GameResult, PlanRecord};
 
 impl Sweep {
     /// The parameter columns of the CSV: every swept key but `mode`, which
