@@ -17,6 +17,31 @@ fn every_preset_builds_a_playable_terrain() {
 }
 
 #[test]
+fn v1_presets_keep_the_terrain_measured_before_the_calibration() {
+    // The digests of the sim5 and sim10 terrains before the presets were
+    // calibrated (the `terrain_sha256` of their replays then): the `-v1`
+    // presets must keep building them byte for byte, so that experiments
+    // pinned to them keep their games.
+    for (name, digest) in [
+        (
+            "sim5-v1",
+            "41ab8bc5b9b392561e98669af3b72d4c9863196de59d658fc1561c4b8b564e7e",
+        ),
+        (
+            "sim10-v1",
+            "5e7b7e48ed5e2917410ee37e98edb2b6cf570259ebedb7fc71c05200b83b036b",
+        ),
+    ] {
+        let s = Scenario::preset(name).unwrap();
+        let t = build_terrain(&s, name).unwrap();
+        assert_eq!(t.view().digest(), digest, "{name}");
+        let now = Scenario::preset(name.trim_end_matches("-v1")).unwrap();
+        let t_now = build_terrain(&now, name).unwrap();
+        assert_ne!(t_now.view().digest(), digest, "{name}: calibrated");
+    }
+}
+
+#[test]
 fn default_scenario_is_playable_for_many_seeds() {
     for seed in 1..=30 {
         let s = Scenario {
