@@ -8,7 +8,7 @@ Chebyshev distance pursuer-evader at tick 0, its minimum, at the end; whether th
 pursuer ever had the evader in its 15 x 15 metazone (distance <= 7); and the share
 of the pursuer's moves after that first sighting that land within 2 cells of a
 cell the evader had already visited ("tracing").
-    python3 experiments/trace.py [PRESET] [N] [FROM] [--first]   # default: sim10 30 1
+    python3 experiments/trace.py [PRESET] [N] [FROM] [--first]   # default: sim10-v1 30 1
 With --first the agents are the first specification's (a scenario laid over the
 preset with decision.route "straight", avoid "none", separation "share");
 without it, today's default agent.
@@ -19,7 +19,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PEG = os.environ.get("PEG", os.path.join(HERE, "..", "target", "release", "peg"))
 args = [a for a in sys.argv[1:] if a != "--first"]
 first_spec = "--first" in sys.argv[1:]
-preset = args[0] if len(args) > 0 else "sim10"
+preset = args[0] if len(args) > 0 else "sim10-v1"
 n = int(args[1]) if len(args) > 1 else 30
 start = int(args[2]) if len(args) > 2 else 1
 

@@ -11,7 +11,7 @@ pub struct ScenarioArgs {
     /// A scenario file (TOML); the built-in `default` scenario when absent.
     #[arg(value_name = "SCENARIO.toml")]
     pub scenario: Option<PathBuf>,
-    /// A built-in scenario: `default` or the thesis simulations `sim1`..`sim10`.
+    /// A built-in scenario: `default`, the thesis simulations `sim1`..`sim10`, or `sim1-v1`..`sim10-v1` (before their calibration).
     #[arg(long, value_name = "NAME", conflicts_with = "scenario")]
     pub preset: Option<String>,
     /// The game seed (overrides the scenario's `seed`).
