@@ -11,21 +11,12 @@ many were caught within 30 and 60 cells of it.
 """
 import json, math, os, statistics, subprocess, sys, tempfile
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-PEG = os.environ.get("PEG", os.path.join(HERE, "..", "target", "release", "peg"))
-args = [a for a in sys.argv[1:] if a != "--first"]
-first_spec = "--first" in sys.argv[1:]
-preset = args[0] if len(args) > 0 else "sim8"
-n = int(args[1]) if len(args) > 1 else 100
-start = int(args[2]) if len(args) > 2 else 1001
+from peg_games import PEG, command_line, scenario_args
+
+preset, n, start, first_spec = command_line("sim8", 100, 1001)
 
 with tempfile.TemporaryDirectory() as tmp:
-    scenario = ["--preset", preset]
-    if first_spec:
-        path = os.path.join(tmp, "first.toml")
-        with open(path, "w") as f:
-            f.write(f'base = "{preset}"\n[decision]\nroute = "straight"\navoid = "none"\nseparation = "share"\n')
-        scenario = [path]
+    scenario = scenario_args(preset, first_spec, tmp)
     printed = subprocess.run([PEG, "run", *scenario, "--print-scenario"], check=True,
                              capture_output=True, text=True).stdout
     dest = None

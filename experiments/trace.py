@@ -15,23 +15,14 @@ without it, today's default agent.
 """
 import json, os, subprocess, sys, tempfile
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-PEG = os.environ.get("PEG", os.path.join(HERE, "..", "target", "release", "peg"))
-args = [a for a in sys.argv[1:] if a != "--first"]
-first_spec = "--first" in sys.argv[1:]
-preset = args[0] if len(args) > 0 else "sim10-v1"
-n = int(args[1]) if len(args) > 1 else 30
-start = int(args[2]) if len(args) > 2 else 1
+from peg_games import PEG, command_line, scenario_args
+
+preset, n, start, first_spec = command_line("sim10-v1", 30, 1)
 
 cheb = lambda a, b: max(abs(a[0] - b[0]), abs(a[1] - b[1]))
 rows = []
 with tempfile.TemporaryDirectory() as tmp:
-    scenario = ["--preset", preset]
-    if first_spec:
-        path = os.path.join(tmp, "first.toml")
-        with open(path, "w") as f:
-            f.write(f'base = "{preset}"\n[decision]\nroute = "straight"\navoid = "none"\nseparation = "share"\n')
-        scenario = [path]
+    scenario = scenario_args(preset, first_spec, tmp)
     for seed in range(start, start + n):
         out = os.path.join(tmp, str(seed))
         subprocess.run([PEG, "run", *scenario, "--mode", "pe", "--seed", str(seed),
