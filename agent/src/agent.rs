@@ -77,7 +77,8 @@ impl AgentConfig {
     pub fn new_learner(&self) -> Option<Learner> {
         let rates = self.learning?;
         let mut rng = Stream::new(self.seed, self.stream_role(), Purpose::LearnerInit);
-        Some(Learner::new_random(rates, || rng.unit()))
+        let coding = crate::learning::coding_of(self.learning_tuning.state);
+        Some(Learner::new_random_coded(coding, rates, || rng.unit()))
     }
 
     fn stream_role(&self) -> Role {
@@ -240,6 +241,12 @@ pub struct Agent {
     /// state serves the last step's update (as its `s'`), the learning map
     /// and this step's `s`, so it is coded once per decision.
     pub(crate) here: Option<State>,
+    /// The `radii` coding's frame this decision: the action towards the
+    /// target's octant (0 with the thesis's coding, whose actions are
+    /// absolute).
+    pub(crate) frame: usize,
+    /// Diagnostic counters (`crate::learning::Probe`), off by default.
+    pub(crate) probe: Option<Box<crate::learning::Probe>>,
     /// What the last decision changed (sent with the move, for restarts).
     delta: Delta,
     /// `decision.route = "memory"`: the least-cost route over the cells the
@@ -284,6 +291,8 @@ impl Agent {
             learner,
             pending: None,
             here: None,
+            frame: 0,
+            probe: None,
             delta: Delta::default(),
             route,
             route_rebuild: false,
@@ -348,15 +357,19 @@ impl Agent {
     /// step's update, whose next state no decision will see (`SPEC §7`).
     pub fn finish(&mut self, position: Cell, w: &Window<'_>) {
         self.memory.arrive(position);
-        self.here = self
-            .learner
-            .is_some()
-            .then(|| Self::learning_state(position, w));
+        // The `radii` coding needs a pass, which the end runs no more: the
+        // last update lands in the state with no move unsafe.
+        self.here = match self.learner {
+            None => None,
+            Some(_) if self.radii_coding() => Some(State::from_radii(0)),
+            Some(_) => Some(Self::thesis_state(position, w)),
+        };
         self.learn_arrival();
     }
 
-    /// The R-learning state of the 5 x 5 around `pos` (`SPEC §7`).
-    fn learning_state(pos: Cell, w: &Window<'_>) -> State {
+    /// The R-learning state of the 5 x 5 around `pos` in the thesis's
+    /// coding (`SPEC §7`).
+    pub(crate) fn thesis_state(pos: Cell, w: &Window<'_>) -> State {
         State::from_obstacles(
             w.cells(2)
                 .filter(|c| w.obstacle(*c).is_some())
@@ -366,7 +379,7 @@ impl Agent {
 
     /// Completes the pending update now that the move's next state
     /// (`self.here`) is known.
-    fn learn_arrival(&mut self) {
+    pub(crate) fn learn_arrival(&mut self) {
         let (Some(learner), Some((s, a, r)), Some(next)) =
             (self.learner.as_mut(), self.pending.take(), self.here)
         else {
@@ -452,15 +465,33 @@ impl Agent {
             ..Delta::default()
         };
         self.memory.arrive(pos);
-        self.here = self.learner.is_some().then(|| Self::learning_state(pos, w));
-        self.learn_arrival();
         self.snapshot = None;
         let aim = self.aim(obs);
+        let radii = self.radii_coding();
+        if radii {
+            // The state is coded after this decision's pass (in pass 2 of
+            // a fuzzy step, before its learning map; else below), and the
+            // last step's update waits for it.
+            self.here = None;
+            self.frame = crate::learning::frame(pos, aim.target);
+            self.scratch.radii.clear();
+        } else {
+            self.here = self.learner.is_some().then(|| Self::thesis_state(pos, w));
+            self.learn_arrival();
+        }
         let steer = self.route_aim(pos, aim, w);
         let decision = self.decide_step(pos, steer, obs, w);
+        if radii && self.here.is_none() {
+            self.here = Some(self.radii_state(pos));
+            self.learn_arrival();
+        }
+        if let Some(m) = decision.step {
+            self.probe_move(pos, m, decision.violations, w);
+        }
         if let (Some(s), Some(m)) = (self.here, decision.step) {
             let r = self.reward(pos, m, aim, decision.violations > 0, w);
-            self.pending = Some((s, m.index(), r));
+            let a = peg_learner::state::relative_action(m.index(), self.frame);
+            self.pending = Some((s, a, r));
         }
         self.delta.unwet = self.memory.unwet;
         self.delta.rng_pos = self.rng.word_pos();

@@ -14,6 +14,7 @@
 pub mod agent;
 pub mod fuzzy;
 pub(crate) mod known;
+pub mod learning;
 pub mod maps;
 pub mod network;
 pub mod observation;

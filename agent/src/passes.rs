@@ -184,10 +184,14 @@ impl Agent {
             ..aim
         };
         let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, &view, w);
+        if self.radii_coding() {
+            // The `radii` state is pass 2's radii around `pos`.
+            self.here = Some(self.radii_state(pos));
+            self.learn_arrival();
+        }
         // SPEC §6.2-6.3: with learning, pass 2 adds the learner's ranks of
         // the 8 moves as a fourth map, and the weights change.
-        if let (Some(l), Some(here)) = (&self.learner, self.here) {
-            let ranks = l.ranks(here);
+        if let Some(ranks) = self.here.and_then(|h| self.learning_ranks(h)) {
             let mut m = [0.0; CELLS];
             for mv in Move::ALL {
                 let (dx, dy) = mv.delta();
@@ -196,6 +200,14 @@ impl Agent {
             maps2.learning = Some(m);
         }
         let fused2 = maps2.fuse(mix2, self.cfg.learning_tuning.map_weight);
+        // Probe: pass 2's fused map without the learning map.
+        let probe_plain = (self.probe.is_some() && maps2.learning.is_some()).then(|| {
+            let plain = Maps {
+                learning: None,
+                ..maps2.clone()
+            };
+            plain.fuse(mix2, self.cfg.learning_tuning.map_weight)
+        });
         let delay = self
             .scratch
             .outs
@@ -211,6 +223,16 @@ impl Agent {
             });
         }
         let best = self.pass2_choice(pos, aim2, &fused2, mix2, obs, w);
+        if let Some(plain) = probe_plain {
+            let without = self.pass2_choice(pos, aim2, &plain, mix2, obs, w);
+            let tied = without.is_some_and(|m| {
+                let u = |m: Move| plain[maps::index_of(pos, pos.step(m)).expect("neighbour")];
+                Move::ALL.iter().any(|&n| {
+                    n != m && !self.forbidden(w, pos.step(n)) && (u(n) - u(m)).abs() <= TIE
+                })
+            });
+            self.probe_pass2(best, without, tied);
+        }
         match best {
             Some(m) => Decision {
                 step: Some(m),

@@ -182,12 +182,15 @@ impl AgentState {
             let rates = rates.ok_or_else(|| {
                 StateError::Format("a learner for an agent that does not learn".into())
             })?;
+            // The agent's own state: the coding is the one it saved.
+            let coding = file.learner.coding();
             st.learner = Some(values::check(
                 file,
                 Path::new(&label),
                 &identity,
                 role,
                 rates,
+                coding,
             )?);
         }
         if r.at != bytes.len() {

@@ -15,7 +15,9 @@
 
 use peg_agent::perception::octant_of;
 use peg_agent::{AgentConfig, Intel, Network, Observation, Player, Policy, StepKind, Window};
-use peg_world::scenario::{AgentRole, AgentSpec, Agents, DecisionSettings, FisSettings, InputMode};
+use peg_world::scenario::{
+    AgentRole, AgentSpec, Agents, DecisionSettings, FisSettings, InputMode, StateCoding,
+};
 use peg_world::{Cell, Level, Mode, Scenario, Terrain};
 use proptest::prelude::*;
 use proptest::sample::Index;
@@ -95,6 +97,8 @@ struct Case {
     loop_limit: u32,
     /// Play in the learning mode of the role (`single-learn`, `pe-learn`).
     learn: bool,
+    /// The learner's state coding (`learning.state`).
+    coding: StateCoding,
     seed: u64,
     policy: Policy,
 }
@@ -160,6 +164,7 @@ fn case() -> impl Strategy<Value = Case> {
             any::<u64>(),
         ),
         prop::sample::select(Policy::ALL.to_vec()),
+        prop_oneof![Just(StateCoding::Thesis), Just(StateCoding::Radii)],
     )
         .prop_map(
             |(
@@ -170,6 +175,7 @@ fn case() -> impl Strategy<Value = Case> {
                 (armour, camouflage),
                 (inputs, wetting, loop_limit, learn, seed),
                 policy,
+                coding,
             )| {
                 let cell = |i: usize| Cell::new((i % w as usize) as i32, (i / w as usize) as i32);
                 let mut open: Vec<usize> = (0..regions.len())
@@ -216,6 +222,7 @@ fn case() -> impl Strategy<Value = Case> {
                     wetting,
                     loop_limit,
                     learn,
+                    coding,
                     seed,
                     policy,
                 }
@@ -272,6 +279,7 @@ fn agent(c: &Case) -> Player {
         ..Scenario::default()
     };
     s.fis.inputs = c.inputs;
+    s.learning.state = c.coding;
     s.decision = DecisionSettings {
         wetting: c.wetting,
         loop_limit: c.loop_limit,
@@ -379,7 +387,7 @@ fn decisions_are_legal_and_never_panic() {
         walk(&c).map_err(|e| {
             TestCaseError::fail(format!(
                 "{e}\nrole {:?} start {} destination {} opp {:?} armour {:?} camouflage {:?} \
-                 inputs {:?} wetting {} loop_limit {} learn {} seed {} policy {}",
+                 inputs {:?} wetting {} loop_limit {} learn {} ({:?}) seed {} policy {}",
                 c.role,
                 c.start,
                 c.destination,
@@ -390,6 +398,7 @@ fn decisions_are_legal_and_never_panic() {
                 c.wetting,
                 c.loop_limit,
                 c.learn,
+                c.coding,
                 c.seed,
                 c.policy
             ))
@@ -439,6 +448,7 @@ fn a_walled_in_agent_answers_without_a_move() {
             wetting: true,
             loop_limit: 12,
             learn: false,
+            coding: StateCoding::Thesis,
             seed: 1,
             policy,
         };

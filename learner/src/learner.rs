@@ -2,7 +2,7 @@
 //! average ("medium") reward `ρ`, the rates `α` and `β`, the update rule,
 //! and the ranks that make the learning map of `SPEC §6.2`.
 
-use crate::{ACTIONS, STATES, State};
+use crate::{ACTIONS, Coding, State};
 
 /// The learning rates of `SPEC §7`: `α` for the values, `β` for `ρ`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,12 +64,14 @@ pub enum UpdateError {
     NonFiniteReward(f64),
     #[error("update would make the value table non-finite (state {state}, action {action})")]
     Overflow { state: usize, action: usize },
+    #[error("state {state} is not a row of this learner's table ({rows} states)")]
+    UnknownState { state: usize, rows: usize },
 }
 
 /// Why a table given by parts was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PartsError {
-    #[error("value table has {0} states, expected 301")]
+    #[error("value table has {0} states, expected 301 (thesis coding) or 256 (radii coding)")]
     WrongLength(usize),
     #[error("value R({state}, {action}) is not finite")]
     NonFiniteValue { state: usize, action: usize },
@@ -80,10 +82,11 @@ pub enum PartsError {
 /// One agent's R-learner (`SPEC §7`). The table and `ρ` are always finite.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Learner {
-    /// `values[s][a] = R(s, a)`; exactly [`STATES`] rows.
+    /// `values[s][a] = R(s, a)`; exactly one row per state of `coding`.
     values: Vec<[f64; ACTIONS]>,
     rho: f64,
     rates: Rates,
+    coding: Coding,
 }
 
 impl Learner {
@@ -96,31 +99,50 @@ impl Learner {
     ///
     /// # Panics
     /// If `draw` returns a number outside `[0, 1)`.
-    pub fn new_random(rates: Rates, mut draw: impl FnMut() -> f64) -> Learner {
+    pub fn new_random(rates: Rates, draw: impl FnMut() -> f64) -> Learner {
+        Learner::new_random_coded(Coding::Thesis, rates, draw)
+    }
+
+    /// [`Learner::new_random`] for a table of `coding`'s states: the same
+    /// draws, state-major over its rows, then `ρ`.
+    ///
+    /// # Panics
+    /// If `draw` returns a number outside `[0, 1)`.
+    pub fn new_random_coded(
+        coding: Coding,
+        rates: Rates,
+        mut draw: impl FnMut() -> f64,
+    ) -> Learner {
         let mut next = || {
             let u = draw();
             assert!((0.0..1.0).contains(&u), "draw() gave {u}, outside [0, 1)");
             0.1 * u
         };
-        let mut values = vec![[0.0; ACTIONS]; STATES];
+        let mut values = vec![[0.0; ACTIONS]; coding.states()];
         for row in &mut values {
             for v in row.iter_mut() {
                 *v = next();
             }
         }
         let rho = next();
-        Learner { values, rho, rates }
+        Learner {
+            values,
+            rho,
+            rates,
+            coding,
+        }
     }
 
-    /// A learner from its parts (as read from a value file).
+    /// A learner from its parts (as read from a value file); the number
+    /// of rows names the coding ([`Coding::of_states`]).
     pub fn from_parts(
         rates: Rates,
         values: Vec<[f64; ACTIONS]>,
         rho: f64,
     ) -> Result<Learner, PartsError> {
-        if values.len() != STATES {
+        let Some(coding) = Coding::of_states(values.len()) else {
             return Err(PartsError::WrongLength(values.len()));
-        }
+        };
         for (state, row) in values.iter().enumerate() {
             if let Some(action) = row.iter().position(|v| !v.is_finite()) {
                 return Err(PartsError::NonFiniteValue { state, action });
@@ -129,14 +151,19 @@ impl Learner {
         if !rho.is_finite() {
             return Err(PartsError::NonFiniteRho);
         }
-        Ok(Learner { values, rho, rates })
+        Ok(Learner {
+            values,
+            rho,
+            rates,
+            coding,
+        })
     }
 
     /// Sets `R(s, a)` and `ρ` to the values an [`Learner::update`] left
     /// (a restarted agent's copy, kept by the supervisor, follows the
     /// agent's updates this way). Non-finite values are ignored.
     pub fn set_entry(&mut self, s: State, a: usize, value: f64, rho: f64) {
-        if a < ACTIONS && value.is_finite() && rho.is_finite() {
+        if a < ACTIONS && s.index() < self.values.len() && value.is_finite() && rho.is_finite() {
             self.values[s.index()][a] = value;
             self.rho = rho;
         }
@@ -144,6 +171,11 @@ impl Learner {
 
     pub fn rates(&self) -> Rates {
         self.rates
+    }
+
+    /// The state coding the table's rows follow.
+    pub fn coding(&self) -> Coding {
+        self.coding
     }
 
     /// The average reward `ρ`.
@@ -159,7 +191,8 @@ impl Learner {
     /// `R(s, a)`.
     ///
     /// # Panics
-    /// If `a >= 8`.
+    /// If `a >= 8` or `s` is not a row of the table (a `thesis` state
+    /// above 255 given to a `radii` learner); so do the other readers.
     pub fn value(&self, s: State, a: usize) -> f64 {
         self.values[s.index()][a]
     }
@@ -224,6 +257,10 @@ impl Learner {
         if !r.is_finite() {
             return Err(UpdateError::NonFiniteReward(r));
         }
+        let rows = self.values.len();
+        if let Some(state) = [s, s_next].iter().map(|s| s.index()).find(|&i| i >= rows) {
+            return Err(UpdateError::UnknownState { state, rows });
+        }
         let max_s = self.max_value(s);
         let max_next = self.max_value(s_next);
         let old = self.values[s.index()][a];
@@ -250,6 +287,7 @@ impl Learner {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{RADII_STATES, STATES};
 
     fn constant(v: f64) -> Learner {
         Learner::from_parts(Rates::THESIS, vec![[v; ACTIONS]; STATES], 0.05).unwrap()
@@ -417,6 +455,34 @@ mod tests {
         assert_eq!(
             Learner::from_parts(Rates::THESIS, vec![[0.0; ACTIONS]; STATES], f64::NAN),
             Err(PartsError::NonFiniteRho)
+        );
+        let radii = Learner::from_parts(Rates::THESIS, vec![[0.0; ACTIONS]; RADII_STATES], 0.0);
+        assert_eq!(radii.map(|l| l.coding()), Ok(Coding::Radii));
+    }
+
+    #[test]
+    fn a_radii_learner_has_256_rows_and_refuses_other_states() {
+        let mut n = 0;
+        let mut l = Learner::new_random_coded(Coding::Radii, Rates::THESIS, || {
+            n += 1;
+            0.5
+        });
+        assert_eq!(n, RADII_STATES * ACTIONS + 1);
+        assert_eq!(l.values().len(), 256);
+        assert_eq!(l.coding(), Coding::Radii);
+        let before = l.clone();
+        assert_eq!(
+            l.update(State::from_radii(255), 0, 1.0, st(256)),
+            Err(UpdateError::UnknownState {
+                state: 256,
+                rows: 256
+            })
+        );
+        assert_eq!(l, before);
+        assert!(l.update(State::from_radii(255), 0, 1.0, st(0)).is_ok());
+        assert_eq!(
+            Learner::new_random(Rates::THESIS, || 0.5).coding(),
+            Coding::Thesis
         );
     }
 }

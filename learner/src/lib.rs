@@ -24,14 +24,14 @@
 //! ```
 //! use peg_learner::reward::{Better, Candidate, RewardTerms, rank_reward, violation_term};
 //! use peg_learner::values::{init_or_load, save, values_path};
-//! use peg_learner::{Rates, State, action_of_delta};
+//! use peg_learner::{Coding, Rates, State, action_of_delta};
 //!
 //! # let dir = tempfile::tempdir().unwrap();
 //! let path = values_path(dir.path(), "evader");
 //! let mut u = 0.0;
 //! let draw = || { u = (u + 0.37) % 1.0; u }; // peg: Stream(.., LearnerInit).unit()
 //! let (mut learner, _origin) =
-//!     init_or_load(&path, "sim3:terrain-digest", "evader", Rates::THESIS, false, draw)?;
+//!     init_or_load(&path, "sim3:terrain-digest", "evader", Rates::THESIS, Coding::Thesis, false, draw)?;
 //!
 //! // Pass 2: the learning map for the current window.
 //! let s = State::from_obstacles([(1, 2), (-2, 0)]);
@@ -63,14 +63,17 @@ pub mod state;
 pub mod values;
 
 pub use learner::{Learner, PartsError, Rates, RatesError, UpdateError};
-pub use state::State;
+pub use state::{Coding, State};
 pub use values::{Origin, ValueFileError};
 
 /// Number of actions: the 8 Moore neighbours (`SPEC §1`).
 pub const ACTIONS: usize = 8;
 
-/// Number of designed states (`SPEC §7`): 1 + 24 + 276.
+/// Number of designed states of the thesis's coding (`SPEC §7`): 1 + 24 + 276.
 pub const STATES: usize = 301;
+
+/// Number of states of the `radii` coding ([`Coding::Radii`]): one bit per move.
+pub const RADII_STATES: usize = 256;
 
 /// `(dx, dy)` of each action, `y` north, in the action order of `SPEC §1`:
 /// `E, NE, N, NW, W, SW, S, SE`.

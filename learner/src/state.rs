@@ -14,8 +14,13 @@
 //! - two obstacles at `k1 < k2` → state `25 + p`, `p` the index of the
 //!   pair `(k1, k2)` in lexicographic order: `(0,1), (0,2), .., (0,23),
 //!   (1,2), ..` (276 pairs, states 25..=300).
+//!
+//! A second coding, [`Coding::Radii`], is not the thesis's: one bit per
+//! move, set when the move's cell lies inside the separation radius of an
+//! obstacle the agent's own pass sees, the moves counted from the target's
+//! octant ([`State::from_unsafe_moves`]; `docs/learning.md`).
 
-use crate::STATES;
+use crate::{ACTIONS, RADII_STATES, STATES};
 
 /// Radius of the state window (5 x 5).
 pub const WINDOW_RADIUS: i32 = 2;
@@ -28,13 +33,76 @@ const CENTRE: usize = 12;
 /// First two-obstacle state.
 const PAIR_BASE: usize = 1 + NEIGHBOURS;
 
-/// One of the 301 designed states of `SPEC §7`. Always in range.
+/// How a learner codes its state: which table rows exist.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Coding {
+    /// The thesis's 301 states of the 5 x 5 window (`SPEC §7`).
+    #[default]
+    Thesis,
+    /// 256 states: which of the 8 moves, counted counter-clockwise from
+    /// the target's octant, step inside a separation radius of the agent's
+    /// own pass ([`State::from_radii`]).
+    Radii,
+}
+
+impl Coding {
+    /// Every coding, in the order of their names.
+    pub const ALL: [Coding; 2] = [Coding::Thesis, Coding::Radii];
+
+    /// Rows of the value table.
+    pub const fn states(self) -> usize {
+        match self {
+            Coding::Thesis => STATES,
+            Coding::Radii => RADII_STATES,
+        }
+    }
+
+    /// The coding's name, as the scenario key `learning.state` spells it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Coding::Thesis => "thesis",
+            Coding::Radii => "radii",
+        }
+    }
+
+    /// The coding with this many states, if any.
+    pub fn of_states(states: usize) -> Option<Coding> {
+        Coding::ALL.into_iter().find(|c| c.states() == states)
+    }
+}
+
+/// A row of a value table: one of the 301 designed states of `SPEC §7`
+/// ([`State::from_obstacles`]), or one of the 256 of the `radii` coding
+/// ([`State::from_radii`]). Always below 301.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct State(u16);
 
 impl State {
-    /// Number of states.
+    /// Number of states of the thesis's coding.
     pub const COUNT: usize = STATES;
+
+    /// The `radii` coding's state: bit `j` of `unsafe_moves` is set when
+    /// the move `j` steps counter-clockwise from the target's octant steps
+    /// inside a separation radius (so bit 0 is the move towards the
+    /// target). The state's index is the mask itself, `0..256`.
+    pub fn from_radii(unsafe_moves: u8) -> State {
+        State(u16::from(unsafe_moves))
+    }
+
+    /// The `radii` state of a decision: `unsafe_moves[a]` tells whether
+    /// action `a` (absolute, `ACTION_DELTAS` order) steps inside a
+    /// separation radius; `frame` is the action pointing at the target's
+    /// octant. Bit `j` is action `(frame + j) mod 8`.
+    ///
+    /// # Panics
+    /// If `frame >= 8`.
+    pub fn from_unsafe_moves(unsafe_moves: [bool; ACTIONS], frame: usize) -> State {
+        assert!(frame < ACTIONS, "frame {frame} out of 0..8");
+        let mask = (0..ACTIONS)
+            .filter(|&j| unsafe_moves[(frame + j) % ACTIONS])
+            .fold(0u8, |m, j| m | (1 << j));
+        State::from_radii(mask)
+    }
 
     /// State 0: no obstacle in the window, or more than two.
     pub const CLEAR: State = State(0);
@@ -89,6 +157,16 @@ impl State {
             vec![neighbour_offset(k1), neighbour_offset(k2)]
         }
     }
+}
+
+/// Action `a` (absolute) seen from `frame`: `(a - frame) mod 8`.
+pub fn relative_action(a: usize, frame: usize) -> usize {
+    (a % ACTIONS + ACTIONS - frame % ACTIONS) % ACTIONS
+}
+
+/// The absolute action of relative move `j` in `frame`: `(frame + j) mod 8`.
+pub fn absolute_action(j: usize, frame: usize) -> usize {
+    (frame + j) % ACTIONS
 }
 
 /// The number `k` (0..24) of the non-centre window cell at `(dx, dy)`, or

@@ -8,14 +8,14 @@
 //! |---|---|
 //! | 8 | magic `PEGVALS\0` |
 //! | 4 | format version, `u32` = 1 |
-//! | 4 | state count, `u32` = 301 |
+//! | 4 | state count, `u32`: 301 (thesis coding) or 256 (`radii` coding) |
 //! | 4 | action count, `u32` = 8 |
 //! | 8 | α, `f64` |
 //! | 8 | β, `f64` |
 //! | 4 + n | scenario identity: length `n` (`u32`, at most 4096), UTF-8 bytes |
 //! | 4 + m | role: length `m` (`u32`, at most 4096), UTF-8 bytes |
 //! | 8 | ρ, `f64` |
-//! | 2408 × 8 | `R(s, a)`, `f64`, state-major (`R(0,0), R(0,1), ..`) |
+//! | states × 8 × 8 | `R(s, a)`, `f64`, state-major (`R(0,0), R(0,1), ..`) |
 //! | 32 | SHA-256 of every byte before it |
 //!
 //! The file holds nothing but the game's own numbers (no time, host or
@@ -28,7 +28,7 @@
 //! file and what is wrong, and the file is left as it is.
 
 use crate::learner::Rates;
-use crate::{ACTIONS, Learner, STATES};
+use crate::{ACTIONS, Coding, Learner, STATES};
 use sha2::{Digest, Sha256};
 use std::fs;
 use std::io::{self, Read, Write};
@@ -46,15 +46,14 @@ pub const EXTENSION: &str = "values";
 
 const HEADER: usize = 36; // magic, version, shape, alpha, beta
 const DIGEST: usize = 32;
-const BODY: usize = 8 + STATES * ACTIONS * 8; // rho and the table
-
-/// Length of a file with names of `n` and `m` bytes.
-const fn file_len(n: usize, m: usize) -> usize {
-    HEADER + 4 + n + 4 + m + BODY + DIGEST
+/// Length of a file with names of `n` and `m` bytes and a table of
+/// `states` rows (after the names: ρ, the table, the digest).
+const fn file_len(n: usize, m: usize, states: usize) -> usize {
+    HEADER + 4 + n + 4 + m + 8 + states * ACTIONS * 8 + DIGEST
 }
 
-/// Longest possible value file.
-pub const MAX_FILE_LEN: usize = file_len(MAX_NAME, MAX_NAME);
+/// Longest possible value file (the thesis coding has the most states).
+pub const MAX_FILE_LEN: usize = file_len(MAX_NAME, MAX_NAME, STATES);
 
 /// The file for `role` in a `--values DIR` folder: `DIR/ROLE.values`.
 pub fn values_path(dir: &Path, role: &str) -> PathBuf {
@@ -79,7 +78,7 @@ pub enum ValueFileError {
     UnsupportedVersion { path: PathBuf, found: u32 },
     #[error(
         "{}: value file has the wrong shape: {states} states x {actions} actions, \
-         expected {STATES} x {ACTIONS}",
+         expected 301 (thesis coding) or 256 (radii coding) x {ACTIONS}",
         path.display()
     )]
     WrongShape {
@@ -136,6 +135,20 @@ pub enum ValueFileError {
     },
     #[error("{}: value file holds a non-finite {what}", path.display())]
     NonFinite { path: PathBuf, what: String },
+    #[error(
+        "{}: value file was learned with the `{}` state coding ({} states), \
+         but this game uses `learning.state = \"{}\"` ({} states)",
+        path.display(),
+        file.name(),
+        file.states(),
+        expected.name(),
+        expected.states()
+    )]
+    OtherCoding {
+        path: PathBuf,
+        file: Coding,
+        expected: Coding,
+    },
 }
 
 impl ValueFileError {
@@ -154,7 +167,8 @@ impl ValueFileError {
             | ValueFileError::OtherScenario { path, .. }
             | ValueFileError::OtherRole { path, .. }
             | ValueFileError::RatesDiffer { path, .. }
-            | ValueFileError::NonFinite { path, .. } => path,
+            | ValueFileError::NonFinite { path, .. }
+            | ValueFileError::OtherCoding { path, .. } => path,
         }
     }
 }
@@ -188,10 +202,11 @@ pub fn encode(learner: &Learner, identity: &str, role: &str) -> Result<Vec<u8>, 
             });
         }
     }
-    let mut b = Vec::with_capacity(file_len(identity.len(), role.len()));
+    let states = learner.values().len();
+    let mut b = Vec::with_capacity(file_len(identity.len(), role.len(), states));
     b.extend_from_slice(&MAGIC);
     b.extend_from_slice(&VERSION.to_le_bytes());
-    b.extend_from_slice(&(STATES as u32).to_le_bytes());
+    b.extend_from_slice(&(states as u32).to_le_bytes());
     b.extend_from_slice(&(ACTIONS as u32).to_le_bytes());
     b.extend_from_slice(&learner.rates().alpha().to_le_bytes());
     b.extend_from_slice(&learner.rates().beta().to_le_bytes());
@@ -207,7 +222,7 @@ pub fn encode(learner: &Learner, identity: &str, role: &str) -> Result<Vec<u8>, 
     }
     let digest = Sha256::digest(&b);
     b.extend_from_slice(&digest);
-    debug_assert_eq!(b.len(), file_len(identity.len(), role.len()));
+    debug_assert_eq!(b.len(), file_len(identity.len(), role.len(), states));
     Ok(b)
 }
 
@@ -224,14 +239,14 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ValueFile, ValueFileError> {
         expected: expected as u64,
         at_least,
     };
-    check_header(bytes, path, &truncated)?;
+    let states = check_header(bytes, path, &truncated)?;
 
     // Names: lengths, then the full length they imply.
     let mut at = HEADER;
     let mut name_lens = [0usize; 2];
     for (i, what) in ["scenario identity", "role"].into_iter().enumerate() {
         let Some(n) = u32_at(bytes, at) else {
-            return Err(truncated(file_len(name_lens[0], 0), true));
+            return Err(truncated(file_len(name_lens[0], 0, states), true));
         };
         let n = n as usize;
         if n > MAX_NAME {
@@ -243,7 +258,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ValueFile, ValueFileError> {
         name_lens[i] = n;
         at += 4 + n;
     }
-    let expected = file_len(name_lens[0], name_lens[1]);
+    let expected = file_len(name_lens[0], name_lens[1], states);
     if len < expected {
         return Err(truncated(expected, false));
     }
@@ -278,7 +293,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ValueFile, ValueFileError> {
     }
     let rho = f64_at(bytes, at);
     at += 8;
-    let mut values = vec![[0.0; ACTIONS]; STATES];
+    let mut values = vec![[0.0; ACTIONS]; states];
     for row in &mut values {
         for v in row.iter_mut() {
             *v = f64_at(bytes, at);
@@ -292,7 +307,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ValueFile, ValueFileError> {
                 format!("value R({state}, {action})")
             }
             PartsError::NonFiniteRho => "average reward rho".to_owned(),
-            PartsError::WrongLength(_) => unreachable!("the table has 301 rows"),
+            PartsError::WrongLength(_) => unreachable!("the header names a coding's rows"),
         };
         ValueFileError::NonFinite {
             path: path_buf(),
@@ -308,13 +323,14 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ValueFile, ValueFileError> {
     })
 }
 
-/// Magic, version and shape, on the first bytes of a file.
+/// Magic, version and shape, on the first bytes of a file; the number of
+/// states (of a known coding).
 fn check_header(
     bytes: &[u8],
     path: &Path,
     truncated: &dyn Fn(usize, bool) -> ValueFileError,
-) -> Result<(), ValueFileError> {
-    let min = file_len(0, 0);
+) -> Result<usize, ValueFileError> {
+    let min = file_len(0, 0, crate::RADII_STATES);
     if bytes.len() < MAGIC.len() {
         return if MAGIC.starts_with(bytes) {
             Err(truncated(min, true))
@@ -341,7 +357,7 @@ fn check_header(
     let (Some(states), Some(actions)) = (u32_at(bytes, 12), u32_at(bytes, 16)) else {
         return Err(truncated(min, true));
     };
-    if states as usize != STATES || actions as usize != ACTIONS {
+    if Coding::of_states(states as usize).is_none() || actions as usize != ACTIONS {
         return Err(ValueFileError::WrongShape {
             path: path.to_path_buf(),
             states,
@@ -351,7 +367,7 @@ fn check_header(
     if bytes.len() < HEADER {
         return Err(truncated(min, true));
     }
-    Ok(())
+    Ok(states as usize)
 }
 
 fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
@@ -396,17 +412,19 @@ pub fn read(path: &Path) -> Result<ValueFile, ValueFileError> {
 }
 
 /// Loads the learner saved for `role` of the scenario `identity`, trained
-/// with `rates` (`SPEC §7`). Every mismatch is an error: another scenario,
-/// another role, other rates (a silent change of α or β would make the
-/// game differ from the one the saved values imply). Never writes.
+/// with `rates` in the state coding `coding` (`SPEC §7`). Every mismatch
+/// is an error: another scenario, another role, other rates (a silent
+/// change of α or β would make the game differ from the one the saved
+/// values imply), another coding. Never writes.
 pub fn load(
     path: &Path,
     identity: &str,
     role: &str,
     rates: Rates,
+    coding: Coding,
 ) -> Result<Learner, ValueFileError> {
     let file = read(path)?;
-    check(file, path, identity, role, rates)
+    check(file, path, identity, role, rates, coding)
 }
 
 /// [`load`]'s checks of a decoded file against a game.
@@ -416,6 +434,7 @@ pub fn check(
     identity: &str,
     role: &str,
     rates: Rates,
+    coding: Coding,
 ) -> Result<Learner, ValueFileError> {
     if file.identity != identity {
         return Err(ValueFileError::OtherScenario {
@@ -441,6 +460,13 @@ pub fn check(
             file_beta: fr.beta(),
             alpha: rates.alpha(),
             beta: rates.beta(),
+        });
+    }
+    if file.learner.coding() != coding {
+        return Err(ValueFileError::OtherCoding {
+            path: path.to_path_buf(),
+            file: file.learner.coding(),
+            expected: coding,
         });
     }
     Ok(file.learner)
@@ -523,25 +549,26 @@ pub enum Origin {
 }
 
 /// The learner a game starts from (`SPEC §7`): with `fresh`, or when
-/// `path` does not exist, a new one from `draw` ([`Learner::new_random`]);
-/// otherwise the checked contents of `path` ([`load`]). An unreadable or
-/// mismatched file is an error, never replaced. Never writes.
+/// `path` does not exist, a new one of `coding` from `draw`
+/// ([`Learner::new_random_coded`]); otherwise the checked contents of
+/// `path` ([`load`]). An unreadable or mismatched file is an error, never
+/// replaced. Never writes.
 pub fn init_or_load(
     path: &Path,
     identity: &str,
     role: &str,
     rates: Rates,
+    coding: Coding,
     fresh: bool,
     draw: impl FnMut() -> f64,
 ) -> Result<(Learner, Origin), ValueFileError> {
+    let new = |draw| Learner::new_random_coded(coding, rates, draw);
     if fresh {
-        return Ok((Learner::new_random(rates, draw), Origin::Fresh));
+        return Ok((new(draw), Origin::Fresh));
     }
     match fs::symlink_metadata(path) {
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            Ok((Learner::new_random(rates, draw), Origin::New))
-        }
-        _ => load(path, identity, role, rates).map(|l| (l, Origin::Loaded)),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok((new(draw), Origin::New)),
+        _ => load(path, identity, role, rates, coding).map(|l| (l, Origin::Loaded)),
     }
 }
 
@@ -551,10 +578,10 @@ mod tests {
 
     #[test]
     fn layout_lengths() {
-        assert_eq!(file_len(0, 0), 36 + 8 + 8 + 2408 * 8 + 32);
+        assert_eq!(file_len(0, 0, STATES), 36 + 8 + 8 + 2408 * 8 + 32);
         let l = Learner::new_random(Rates::THESIS, || 0.5);
         let b = encode(&l, "abc", "evader").unwrap();
-        assert_eq!(b.len(), file_len(3, 6));
+        assert_eq!(b.len(), file_len(3, 6, STATES));
         assert_eq!(&b[..8], b"PEGVALS\0");
         assert_eq!(u32_at(&b, 8), Some(1));
         assert_eq!(u32_at(&b, 12), Some(301));

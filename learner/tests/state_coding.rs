@@ -73,3 +73,38 @@ fn centre_and_far_cells_are_ignored() {
         assert_eq!(State::from_obstacles(noisy), s);
     }
 }
+
+#[test]
+fn radii_coding_is_total_in_range_and_a_bijection_per_frame() {
+    use peg_learner::state::{absolute_action, relative_action};
+    use peg_learner::{ACTIONS, Coding, RADII_STATES};
+    assert_eq!(Coding::Radii.states(), RADII_STATES);
+    for frame in 0..ACTIONS {
+        let mut seen = BTreeSet::new();
+        for bits in 0..256u32 {
+            let unsafe_moves: [bool; ACTIONS] = std::array::from_fn(|a| bits & (1 << a) != 0);
+            let s = State::from_unsafe_moves(unsafe_moves, frame);
+            assert!(s.index() < RADII_STATES);
+            assert!(seen.insert(s.index()), "frame {frame}: {bits:08b} collides");
+            // Bit j of the state is the absolute action frame + j.
+            for j in 0..ACTIONS {
+                let a = absolute_action(j, frame);
+                assert_eq!(s.index() & (1 << j) != 0, unsafe_moves[a]);
+                assert_eq!(relative_action(a, frame), j);
+            }
+        }
+        assert_eq!(seen.len(), RADII_STATES);
+    }
+    // The move towards the target is bit 0 whatever the frame.
+    let mut east = [false; ACTIONS];
+    east[0] = true;
+    assert_eq!(State::from_unsafe_moves(east, 0).index(), 1);
+    assert_eq!(State::from_unsafe_moves(east, 2).index(), 1 << 6);
+    assert_eq!(
+        State::from_radii(0),
+        State::from_unsafe_moves([false; ACTIONS], 5)
+    );
+    assert_eq!(Coding::of_states(301), Some(Coding::Thesis));
+    assert_eq!(Coding::of_states(256), Some(Coding::Radii));
+    assert_eq!(Coding::of_states(300), None);
+}

@@ -3,7 +3,7 @@
 //! without the file being touched.
 
 use peg_learner::values::{self, Origin, ValueFileError, init_or_load, load, save, values_path};
-use peg_learner::{Learner, Rates, State};
+use peg_learner::{Coding, Learner, Rates, State};
 use std::fs;
 use std::path::Path;
 
@@ -42,7 +42,7 @@ fn reject(bytes: &[u8]) -> (ValueFileError, String) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("evader.values");
     fs::write(&path, bytes).unwrap();
-    let err = load(&path, ID, "evader", Rates::THESIS).unwrap_err();
+    let err = load(&path, ID, "evader", Rates::THESIS, Coding::Thesis).unwrap_err();
     assert_eq!(fs::read(&path).unwrap(), bytes, "the file was touched");
     assert_eq!(err.path(), path);
     let msg = err.to_string();
@@ -59,7 +59,7 @@ fn round_trip() {
     let dir = tempfile::tempdir().unwrap();
     let (path, l) = saved(dir.path(), "evader");
     assert_eq!(path, dir.path().join("evader.values"));
-    let back = load(&path, ID, "evader", Rates::THESIS).unwrap();
+    let back = load(&path, ID, "evader", Rates::THESIS, Coding::Thesis).unwrap();
     assert_eq!(back, l);
     let file = values::read(&path).unwrap();
     assert_eq!(file.identity, ID);
@@ -92,7 +92,10 @@ fn save_replaces_and_creates_the_folder() {
     save(&path, &trained(1), ID, "rover").unwrap();
     let l2 = trained(2);
     save(&path, &l2, ID, "rover").unwrap();
-    assert_eq!(load(&path, ID, "rover", Rates::THESIS).unwrap(), l2);
+    assert_eq!(
+        load(&path, ID, "rover", Rates::THESIS, Coding::Thesis).unwrap(),
+        l2
+    );
 }
 
 #[test]
@@ -151,7 +154,9 @@ fn wrong_shape() {
         }
     ));
     assert!(
-        msg.ends_with("wrong shape: 300 states x 8 actions, expected 301 x 8"),
+        msg.ends_with(
+            "wrong shape: 300 states x 8 actions, expected 301 (thesis coding) or 256 (radii coding) x 8"
+        ),
         "{msg}"
     );
     let mut b = good_bytes();
@@ -269,7 +274,14 @@ fn other_rates() {
     let dir = tempfile::tempdir().unwrap();
     let (path, _) = saved(dir.path(), "evader");
     let before = fs::read(&path).unwrap();
-    let err = load(&path, ID, "evader", Rates::new(0.5, 0.01).unwrap()).unwrap_err();
+    let err = load(
+        &path,
+        ID,
+        "evader",
+        Rates::new(0.5, 0.01).unwrap(),
+        Coding::Thesis,
+    )
+    .unwrap_err();
     assert!(matches!(err, ValueFileError::RatesDiffer { .. }));
     assert!(
         err.to_string().ends_with(
@@ -312,7 +324,7 @@ fn non_finite_value_with_a_valid_checksum() {
 fn missing_file_is_a_read_error_for_load() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("evader.values");
-    let err = load(&path, ID, "evader", Rates::THESIS).unwrap_err();
+    let err = load(&path, ID, "evader", Rates::THESIS, Coding::Thesis).unwrap_err();
     assert!(matches!(err, ValueFileError::Read { .. }));
     assert!(err.to_string().contains("cannot read value file"), "{err}");
 }
@@ -322,25 +334,113 @@ fn init_or_load_policy() {
     let dir = tempfile::tempdir().unwrap();
     let path = values_path(dir.path(), "evader");
     // No file: new values from the draws; nothing written.
-    let (l, origin) = init_or_load(&path, ID, "evader", Rates::THESIS, false, draws(3)).unwrap();
+    let (l, origin) = init_or_load(
+        &path,
+        ID,
+        "evader",
+        Rates::THESIS,
+        Coding::Thesis,
+        false,
+        draws(3),
+    )
+    .unwrap();
     assert_eq!(origin, Origin::New);
     assert_eq!(l, Learner::new_random(Rates::THESIS, draws(3)));
     assert!(!path.exists());
     // A saved file is loaded.
     let t = trained(9);
     save(&path, &t, ID, "evader").unwrap();
-    let (l, origin) = init_or_load(&path, ID, "evader", Rates::THESIS, false, draws(3)).unwrap();
+    let (l, origin) = init_or_load(
+        &path,
+        ID,
+        "evader",
+        Rates::THESIS,
+        Coding::Thesis,
+        false,
+        draws(3),
+    )
+    .unwrap();
     assert_eq!((l, origin), (t, Origin::Loaded));
     // A damaged file is an error and stays as it is...
     let mut bytes = fs::read(&path).unwrap();
     bytes[100] ^= 1;
     fs::write(&path, &bytes).unwrap();
-    let err = init_or_load(&path, ID, "evader", Rates::THESIS, false, draws(3)).unwrap_err();
+    let err = init_or_load(
+        &path,
+        ID,
+        "evader",
+        Rates::THESIS,
+        Coding::Thesis,
+        false,
+        draws(3),
+    )
+    .unwrap_err();
     assert!(matches!(err, ValueFileError::ChecksumMismatch { .. }));
     assert_eq!(fs::read(&path).unwrap(), bytes);
     // ...unless the caller starts over on purpose.
-    let (l, origin) = init_or_load(&path, ID, "evader", Rates::THESIS, true, draws(3)).unwrap();
+    let (l, origin) = init_or_load(
+        &path,
+        ID,
+        "evader",
+        Rates::THESIS,
+        Coding::Thesis,
+        true,
+        draws(3),
+    )
+    .unwrap();
     assert_eq!(origin, Origin::Fresh);
     assert_eq!(l, Learner::new_random(Rates::THESIS, draws(3)));
     assert_eq!(fs::read(&path).unwrap(), bytes);
+}
+
+#[test]
+fn radii_files_round_trip_and_codings_refuse_each_other() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = values_path(dir.path(), "evader");
+    let mut l = Learner::new_random_coded(Coding::Radii, Rates::THESIS, draws(5));
+    for i in 0..300usize {
+        let s = State::from_radii((i * 37 % 256) as u8);
+        let next = State::from_radii((i * 11 % 256) as u8);
+        l.update(s, i % 8, (i % 5) as f64 - 2.0, next).unwrap();
+    }
+    save(&path, &l, ID, "evader").unwrap();
+    let bytes = fs::read(&path).unwrap();
+    // Header: 256 states; the body is 256 x 8 values.
+    assert_eq!(u32::from_le_bytes(bytes[12..16].try_into().unwrap()), 256);
+    assert_eq!(bytes, values::encode(&l, ID, "evader").unwrap());
+    let back = load(&path, ID, "evader", Rates::THESIS, Coding::Radii).unwrap();
+    assert_eq!(back, l);
+    assert_eq!(back.coding(), Coding::Radii);
+
+    let err = load(&path, ID, "evader", Rates::THESIS, Coding::Thesis).unwrap_err();
+    assert!(matches!(err, ValueFileError::OtherCoding { .. }), "{err}");
+    let msg = err.to_string();
+    assert!(msg.starts_with(&path.display().to_string()), "{msg}");
+    assert!(
+        msg.contains("`radii` state coding (256 states)")
+            && msg.contains("learning.state = \"thesis\"")
+            && msg.contains("(301 states)"),
+        "{msg}"
+    );
+    let thesis = values_path(dir.path(), "rover");
+    save(&thesis, &trained(3), ID, "rover").unwrap();
+    let err = load(&thesis, ID, "rover", Rates::THESIS, Coding::Radii).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("`thesis` state coding (301 states)"),
+        "{err}"
+    );
+    // A fresh radii learner is what init_or_load makes without a file.
+    let none = values_path(dir.path(), "pursuer");
+    let (l, origin) = init_or_load(
+        &none,
+        ID,
+        "pursuer",
+        Rates::THESIS,
+        Coding::Radii,
+        false,
+        draws(1),
+    )
+    .unwrap();
+    assert_eq!((l.coding(), origin), (Coding::Radii, Origin::New));
 }

@@ -69,7 +69,9 @@ pub fn load(
         if fresh || !path.exists() {
             continue;
         }
-        let l = values::load(&path, &id, a.role.name(), rates).map_err(LearningError::Load)?;
+        let coding = peg_agent::learning::coding_of(s.learning.state);
+        let l =
+            values::load(&path, &id, a.role.name(), rates, coding).map_err(LearningError::Load)?;
         out.push((a.role, l));
     }
     Ok(out)

@@ -143,7 +143,11 @@ pub(crate) fn learned(
     let name = role.name();
     let label = Path::new(&shm::learned_service(name)).to_path_buf();
     values::decode(bytes, &label)
-        .and_then(|f| values::check(f, &label, identity, name, rates))
+        .and_then(|f| {
+            // The agent's own learner of this game: its coding is the scenario's.
+            let coding = f.learner.coding();
+            values::check(f, &label, identity, name, rates, coding)
+        })
         .map_err(|e| agent_err(role, e.to_string()))
 }
 

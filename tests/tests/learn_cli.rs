@@ -62,6 +62,46 @@ fn learn_equals_runs_that_load_the_saved_values() {
     );
 }
 
+#[test]
+fn radii_learning_equals_runs_in_agent_processes_that_load_the_saved_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("radii.toml"),
+        "base = \"sim5\"\n[learning]\nstate = \"radii\"\n",
+    )
+    .unwrap();
+    let learned = json(&peg(&["learn", "radii.toml", "--runs", "2", "--json"], d));
+    let learned_hashes: Vec<String> = learned["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(hash)
+        .collect();
+    // The default layout: the learner lives in the agent process.
+    let hashes: Vec<String> = (0..2)
+        .map(|_| {
+            hash(&json(&peg(
+                &["run", "radii.toml", "--values", "v", "--json"],
+                d,
+            )))
+        })
+        .collect();
+    assert_eq!(learned_hashes, hashes, "run by run, across processes");
+    assert_ne!(hashes[0], hashes[1], "the learner changed the second game");
+    let thesis = json(&peg(
+        &["learn", "--preset", "sim5", "--runs", "1", "--json"],
+        d,
+    ));
+    assert_ne!(
+        hash(&thesis["runs"][0]),
+        hashes[0],
+        "the coding changes the game"
+    );
+    let file = std::fs::read(d.join("v/rover.values")).unwrap();
+    assert_eq!(u32::from_le_bytes(file[12..16].try_into().unwrap()), 256);
+}
+
 fn refused(dir: &Path, args: &[&str], needle: &str) {
     let before = std::fs::read(dir.join("v/rover.values")).unwrap();
     let o = peg(args, dir);
@@ -109,6 +149,18 @@ fn bad_value_files_are_refused_and_kept() {
         d,
         &["run", "rates.toml", "--in-process", "--values", "v"],
         "alpha",
+    );
+    // Another state coding.
+    std::fs::write(
+        d.join("radii.toml"),
+        "base = \"sim5\"\n[learning]\nstate = \"radii\"\n",
+    )
+    .unwrap();
+    refused(
+        d,
+        &["run", "radii.toml", "--in-process", "--values", "v"],
+        "value file was learned with the `thesis` state coding (301 states), \
+         but this game uses `learning.state = \"radii\"` (256 states)",
     );
     // Damaged: one byte flipped in the middle.
     let mut bad = good.clone();

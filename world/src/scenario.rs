@@ -151,6 +151,33 @@ pub struct LearningSettings {
     pub violation_weight: f64,
     /// Weight of the learning map in pass 2's fusion (0.2 in `SPEC §6.3`).
     pub map_weight: f64,
+    /// How the learner codes its state (`docs/learning.md`): the thesis's
+    /// 301 states of the 5 x 5 (`SPEC §7`), or `radii`. Left out of the
+    /// resolved TOML while it is the thesis's, so the keys of sweeps and
+    /// the value files' scenario identities that predate it stay the same.
+    #[serde(skip_serializing_if = "StateCoding::is_thesis")]
+    pub state: StateCoding,
+}
+
+/// The learner's state coding (`learning.state`, `docs/learning.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StateCoding {
+    /// `SPEC §7`: the positions of at most two obstacles of the 5 x 5
+    /// (301 states).
+    #[default]
+    Thesis,
+    /// Which of the 8 moves, counted from the target's octant, step
+    /// inside a separation radius of the agent's own pass (256 states;
+    /// `docs/model.md` Departures, "Learning state").
+    Radii,
+}
+
+impl StateCoding {
+    /// The default, for `skip_serializing_if`.
+    pub fn is_thesis(&self) -> bool {
+        *self == StateCoding::Thesis
+    }
 }
 
 impl Default for LearningSettings {
@@ -160,6 +187,7 @@ impl Default for LearningSettings {
             beta: 0.01,
             violation_weight: 1.0,
             map_weight: 0.2,
+            state: StateCoding::Thesis,
         }
     }
 }

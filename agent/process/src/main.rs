@@ -358,7 +358,10 @@ fn start_values(agent: &mut Player, bytes: &[u8], role: AgentRole, rates: Rates)
     let label = shm::values_service(role);
     let file = values::decode(bytes, Path::new(&label))?;
     let identity = file.identity.clone();
-    let learner = values::check(file, Path::new(&label), &identity, role, rates)?;
+    // The supervisor checked the file's coding against the scenario when
+    // it loaded it (or drew the values in the scenario's coding).
+    let coding = file.learner.coding();
+    let learner = values::check(file, Path::new(&label), &identity, role, rates, coding)?;
     agent.set_learner(learner);
     tracing::debug!(role, "start values in hand");
     Ok(identity)

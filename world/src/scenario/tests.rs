@@ -210,3 +210,19 @@ fn a_destination_on_the_start_is_refused() {
     // The pursuer has no destination of its own: nothing to refuse.
     parse("[agents.pursuer]\nstart = [250, 30]\ndestination = [250, 30]\n").unwrap();
 }
+
+#[test]
+fn learning_state_parses_and_prints_only_when_not_the_thesis() {
+    use crate::scenario::StateCoding;
+    let s = parse("[learning]\nstate = \"radii\"\n").unwrap();
+    assert_eq!(s.learning.state, StateCoding::Radii);
+    assert!(s.to_toml().contains("state = \"radii\""));
+    assert_eq!(parse(&s.to_toml()).unwrap(), s);
+    // The default is left out, so resolved scenarios (sweep keys, value
+    // files' identities) are the ones from before the key existed.
+    let d = Scenario::default();
+    assert_eq!(d.learning.state, StateCoding::Thesis);
+    assert!(!d.to_toml().contains("state ="), "{}", d.to_toml());
+    let e = parse("[learning]\nstate = \"octants\"\n").unwrap_err().to_string();
+    assert!(e.contains("octants") && e.contains("line 2"), "{e}");
+}
