@@ -223,6 +223,8 @@ fn learning_state_parses_and_prints_only_when_not_the_thesis() {
     let d = Scenario::default();
     assert_eq!(d.learning.state, StateCoding::Thesis);
     assert!(!d.to_toml().contains("state ="), "{}", d.to_toml());
-    let e = parse("[learning]\nstate = \"octants\"\n").unwrap_err().to_string();
+    let e = parse("[learning]\nstate = \"octants\"\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("octants") && e.contains("line 2"), "{e}");
 }
