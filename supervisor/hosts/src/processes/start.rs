@@ -164,94 +164,14 @@ impl<L: Link> MultiProcess<L> {
     ) -> Result<MultiProcess<L>, ProcessError> {
         let t0 = Instant::now();
         let ours = terrain.view().digest();
-        let link = L::open(launch, &portable(scenario).to_toml(), terrain)?;
-        let agents = game_agents(scenario)?;
-        let status = Arc::new(Mutex::new(Status {
-            game: launch.game.clone(),
-            transport: L::NAME,
-            tick: 0,
-            processes: vec![ProcessInfo {
-                role: "supervisor".into(),
-                pid: std::process::id(),
-                state: "starting".into(),
-            }],
-        }));
-        let requests = Arc::new(Mutex::new(Vec::new()));
-        let ctl = CtlServer::start(&link.ctl_socket(), status.clone(), requests.clone())?;
-        let mut host = MultiProcess {
-            seats: Vec::new(),
-            procs: Vec::new(),
-            status,
-            ctl: Some(ctl),
-            seq: 0,
-            deadline: launch.deadline,
-            spin: launch.spin,
-            stats: TurnStats::default(),
-            identity: if scenario.mode.learns() {
-                learning::identity(scenario, &ours)
-            } else {
-                String::new()
-            },
-            finish_timeout: launch.attach_timeout,
-            restart: launch.restart,
-            requests,
-            events: Vec::new(),
-            world: None,
-            game: launch.game.clone(),
-            link,
-        };
+        let (mut host, agents) = MultiProcess::open(scenario, terrain, launch, &ours)?;
         // The world, and right after it the agents, which attach while
         // the world publishes.
         if L::WORLD {
-            host.link.expect_world()?;
-            let args = host.link.world_args();
-            let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-            host.spawn("world", &launch.commands.world, &argv)?;
-            host.world = Some(World {
-                argv: launch.commands.world.clone(),
-                args,
-                digest: ours.clone(),
-                last_commit: None,
-                restarts: 0,
-            });
+            host.start_world(launch, &ours)?;
         }
         let attach_deadline = Instant::now() + launch.attach_timeout;
-        for a in &agents {
-            let role = a.role.name();
-            let start = start_values(scenario, a.role, learners, &host.identity)?;
-            let link_args = host.link.open_seat(role, start.is_some())?;
-            let (learn, start_learner) = match start {
-                Some((rates, learner, start)) => (
-                    Some(LearnSeat {
-                        rates,
-                        start,
-                        received: None,
-                        done: None,
-                    }),
-                    Some(learner),
-                ),
-                None => (None, None),
-            };
-            host.seats.push(Seat {
-                role: a.role,
-                proc: usize::MAX,
-                timing: Timing::default(),
-                answer: None,
-                learn,
-                argv: launch.commands.agent(a.role).to_vec(),
-                link_args,
-                state: AgentState::initial(start_learner),
-                sent: std::collections::VecDeque::with_capacity(SENT_KEPT),
-                refused: None,
-                lost: None,
-                late: Vec::new(),
-                missed_in_row: 0,
-                restarts: 0,
-                crashes: 0,
-            });
-            let i = host.seats.len() - 1;
-            host.seats[i].proc = host.spawn_agent(i, false)?;
-        }
+        host.start_agents(scenario, launch, &agents, learners)?;
         if L::WORLD {
             host.world_ready(attach_deadline, launch.attach_timeout, true)?;
         }
@@ -268,6 +188,121 @@ impl<L: Link> MultiProcess<L> {
             "processes started"
         );
         Ok(host)
+    }
+
+    /// The start's first phase: claims the domain (opens the link), reads
+    /// the scenario's agents and starts the control socket; a host with no
+    /// process yet. `ours`: the digest of the supervisor's own terrain.
+    fn open(
+        scenario: &Scenario,
+        terrain: &Terrain,
+        launch: &Launch,
+        ours: &str,
+    ) -> Result<(MultiProcess<L>, Vec<GameAgent>), ProcessError> {
+        let link = L::open(launch, &portable(scenario).to_toml(), terrain)?;
+        let agents = game_agents(scenario)?;
+        let status = Arc::new(Mutex::new(Status {
+            game: launch.game.clone(),
+            transport: L::NAME,
+            tick: 0,
+            processes: vec![ProcessInfo {
+                role: "supervisor".into(),
+                pid: std::process::id(),
+                state: "starting".into(),
+            }],
+        }));
+        let requests = Arc::new(Mutex::new(Vec::new()));
+        let ctl = CtlServer::start(&link.ctl_socket(), status.clone(), requests.clone())?;
+        let host = MultiProcess {
+            seats: Vec::new(),
+            procs: Vec::new(),
+            status,
+            ctl: Some(ctl),
+            seq: 0,
+            deadline: launch.deadline,
+            spin: launch.spin,
+            stats: TurnStats::default(),
+            identity: if scenario.mode.learns() {
+                learning::identity(scenario, ours)
+            } else {
+                String::new()
+            },
+            finish_timeout: launch.attach_timeout,
+            restart: launch.restart,
+            requests,
+            events: Vec::new(),
+            world: None,
+            game: launch.game.clone(),
+            link,
+        };
+        Ok((host, agents))
+    }
+
+    /// The start's second phase (links with a world process): starts the
+    /// world; its terrain is waited for and checked against `ours` later
+    /// ([`Self::world_ready`]), while the agents attach.
+    fn start_world(&mut self, launch: &Launch, ours: &str) -> Result<(), ProcessError> {
+        self.link.expect_world()?;
+        let args = self.link.world_args();
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        self.spawn("world", &launch.commands.world, &argv)?;
+        self.world = Some(World {
+            argv: launch.commands.world.clone(),
+            args,
+            digest: ours.to_string(),
+            last_commit: None,
+            restarts: 0,
+        });
+        Ok(())
+    }
+
+    /// The start's third phase: opens each agent's seat on the link, with
+    /// its start values (learning modes), and starts its process; they are
+    /// attached later ([`Self::attach_first`]).
+    fn start_agents(
+        &mut self,
+        scenario: &Scenario,
+        launch: &Launch,
+        agents: &[GameAgent],
+        learners: &[(AgentRole, Learner)],
+    ) -> Result<(), ProcessError> {
+        for a in agents {
+            let role = a.role.name();
+            let start = start_values(scenario, a.role, learners, &self.identity)?;
+            let link_args = self.link.open_seat(role, start.is_some())?;
+            let (learn, start_learner) = match start {
+                Some((rates, learner, start)) => (
+                    Some(LearnSeat {
+                        rates,
+                        start,
+                        received: None,
+                        done: None,
+                    }),
+                    Some(learner),
+                ),
+                None => (None, None),
+            };
+            self.seats.push(Seat {
+                role: a.role,
+                proc: usize::MAX,
+                timing: Timing::default(),
+                answer: None,
+                learn,
+                argv: launch.commands.agent(a.role).to_vec(),
+                link_args,
+                state: AgentState::initial(start_learner),
+                sent: std::collections::VecDeque::with_capacity(SENT_KEPT),
+                refused: None,
+                lost: None,
+                late: Vec::new(),
+                missed_in_row: 0,
+                restarts: 0,
+                crashes: 0,
+            });
+            let i = self.seats.len() - 1;
+            self.seats[i].proc = self.spawn_agent(i, false)?;
+        }
+        Ok(())
     }
 
     /// Turn, overhead and attach times so far.
