@@ -256,34 +256,36 @@ impl<L: Link> Players for MultiProcess<L> {
     }
 
     fn decide_all(&mut self, asks: &[(AgentRole, Observation)]) -> Answers {
-        let lost = |why: String| -> Answers {
-            asks.iter()
-                .map(|_| Err(PlayerFault::Lost(why.clone())))
-                .collect()
-        };
-        // `asks[k]`'s agent is lost (its restart gave up); the game ends on
-        // it, so the others' answers no longer matter.
-        let lost_one = |k: usize, why: String| -> Answers {
-            (0..asks.len())
-                .map(|j| {
-                    Err(if j == k {
-                        PlayerFault::Lost(why.clone())
-                    } else {
-                        PlayerFault::Missed
-                    })
-                })
-                .collect()
-        };
         if let Err(e) = self.serve_requests() {
-            return lost(e);
+            return lost_all(asks.len(), e);
         }
         self.seq += 1;
         let seq = self.seq;
+        let sent = Instant::now();
+        let idx = match self.send_observations(asks, seq) {
+            Ok(idx) => idx,
+            Err(e) => return lost_all(asks.len(), e),
+        };
+        let (waited, turn, restarted) = match self.await_answers(&idx, asks, seq, sent) {
+            Ok(w) => w,
+            Err((k, e)) => return lost_one(asks.len(), k, e),
+        };
+        self.answers(&idx, seq, &waited, turn, restarted)
+    }
+}
+
+impl<L: Link> MultiProcess<L> {
+    /// A turn's first phase: every observation out. Returns each ask's seat
+    /// index, or why the turn is lost (an asked role not in this game).
+    fn send_observations(
+        &mut self,
+        asks: &[(AgentRole, Observation)],
+        seq: u64,
+    ) -> Result<Vec<usize>, String> {
         let mut idx = Vec::with_capacity(asks.len());
-        let mut sent = Instant::now();
         for (role, obs) in asks {
             let Some(i) = self.seats.iter().position(|s| s.role == *role) else {
-                return lost(format!("no {} in this game", role.name()));
+                return Err(format!("no {} in this game", role.name()));
             };
             let s = &mut self.seats[i];
             s.answer = None;
@@ -300,19 +302,31 @@ impl<L: Link> Players for MultiProcess<L> {
             }
             idx.push(i);
         }
+        Ok(idx)
+    }
+
+    /// A turn's second phase: every answer in, by the deadline after `sent`,
+    /// restarting an agent that died without answering. Returns the wait's
+    /// outcome, the turn's time and whether an agent was restarted.
+    fn await_answers(
+        &mut self,
+        idx: &[usize],
+        asks: &[(AgentRole, Observation)],
+        seq: u64,
+        mut sent: Instant,
+    ) -> Result<(Result<Waited, String>, Duration, bool), GaveUp> {
         let mut restarted = false;
         let mut recovering: Vec<(usize, Instant)> = Vec::new();
         let waited = loop {
-            let waited = self.wait_answers(&idx, seq, sent + self.deadline);
+            let waited = self.wait_answers(idx, seq, sent + self.deadline);
             if waited.is_err() || peg_ipc::stop_requested() {
                 break waited;
             }
             // An agent that died without answering is restarted from its
             // last committed state and asked again (a fresh deadline).
-            match self.restart_dead(&idx, asks, seq) {
-                Ok(None) => break waited,
-                Ok(Some(noticed)) => recovering.extend(noticed),
-                Err((k, e)) => return lost_one(k, e),
+            match self.restart_dead(idx, asks, seq)? {
+                None => break waited,
+                Some(noticed) => recovering.extend(noticed),
             }
             restarted = true;
             sent = Instant::now();
@@ -323,11 +337,24 @@ impl<L: Link> Players for MultiProcess<L> {
                 self.stats.recovery.record(noticed.elapsed());
             }
         }
+        Ok((waited, turn, restarted))
+    }
+
+    /// A turn's last phase: the answers to the proposals, one per ask; a
+    /// hung agent is restarted, and a clean turn's times are recorded.
+    fn answers(
+        &mut self,
+        idx: &[usize],
+        seq: u64,
+        waited: &Result<Waited, String>,
+        turn: Duration,
+        restarted: bool,
+    ) -> Answers {
         let mut slowest = 0u64;
         let mut hung = Vec::new();
         let mut out: Answers = idx
             .iter()
-            .map(|&i| self.collect(i, seq, &waited, &mut slowest, &mut hung))
+            .map(|&i| self.collect(i, seq, waited, &mut slowest, &mut hung))
             .collect();
         // A hung agent stays put this tick, as any late one; its process is
         // killed and restarted before the next tick asks it again.
@@ -349,6 +376,27 @@ impl<L: Link> Players for MultiProcess<L> {
         }
         out
     }
+}
+
+/// Every one of `n` asks lost, for `why`.
+fn lost_all(n: usize, why: String) -> Answers {
+    (0..n)
+        .map(|_| Err(PlayerFault::Lost(why.clone())))
+        .collect()
+}
+
+/// Ask `k`'s agent is lost (its restart gave up); the game ends on it, so
+/// the other `n - 1` answers no longer matter.
+fn lost_one(n: usize, k: usize, why: String) -> Answers {
+    (0..n)
+        .map(|j| {
+            Err(if j == k {
+                PlayerFault::Lost(why.clone())
+            } else {
+                PlayerFault::Missed
+            })
+        })
+        .collect()
 }
 
 impl<L: Link> Host for MultiProcess<L> {
