@@ -509,30 +509,24 @@ pub fn play_on<H: Host>(
     host: &mut H,
     hooks: &mut impl TickHooks<H>,
 ) -> Result<GameReport, GameError> {
-    let mut paths: Vec<(AgentRole, Vec<Cell>)> =
-        referee.tallies().map(|t| (t.role, vec![t.start])).collect();
-    let mut ticks = Vec::new();
-    let mut events = Vec::new();
+    let mut rec = Recorded {
+        paths: referee.tallies().map(|t| (t.role, vec![t.start])).collect(),
+        ticks: Vec::new(),
+        events: Vec::new(),
+    };
     if opts.record {
-        ticks.reserve(scenario.max_ticks.min(100_000) as usize);
+        rec.ticks.reserve(scenario.max_ticks.min(100_000) as usize);
     }
     let started = Instant::now();
     loop {
         hooks.before(referee.tick() + 1, host);
         let tick = referee.step(host)?;
         host.committed(&tick)?;
-        events.extend(host.take_events());
+        rec.events.extend(host.take_events());
         if opts.record {
-            for a in tick.agents() {
-                if let Some((_, p)) = paths.iter_mut().find(|(r, _)| *r == a.role)
-                    && p.last() != Some(&a.position)
-                {
-                    p.push(a.position);
-                }
-            }
-            ticks.push(TickRecord::from_tick(&tick));
+            rec.record(&tick);
         }
-        mark_late_answers(&mut ticks, host.take_late_answers());
+        mark_late_answers(&mut rec.ticks, host.take_late_answers());
         hooks.after(&tick, host);
         if tick.outcome.is_some() {
             break;
@@ -541,6 +535,49 @@ pub fn play_on<H: Host>(
             std::thread::sleep(opts.turn_delay);
         }
     }
+    end_game(scenario, view, opts, &referee, host, started, rec)
+}
+
+/// What the game loop gathers tick by tick: each agent's path (the cells it
+/// moved through), the tick lines and the events.
+struct Recorded {
+    paths: Vec<(AgentRole, Vec<Cell>)>,
+    ticks: Vec<TickRecord>,
+    events: Vec<EventRecord>,
+}
+
+impl Recorded {
+    /// The loop's record phase (with `--record`): the tick's line and each
+    /// agent's new position on its path.
+    fn record(&mut self, tick: &Tick) {
+        for a in tick.agents() {
+            if let Some((_, p)) = self.paths.iter_mut().find(|(r, _)| *r == a.role)
+                && p.last() != Some(&a.position)
+            {
+                p.push(a.position);
+            }
+        }
+        self.ticks.push(TickRecord::from_tick(tick));
+    }
+}
+
+/// The game's end, once a tick has an outcome: the host's finish (final
+/// positions out, learned values back), the result and, with `--record`,
+/// the replay.
+fn end_game<H: Host>(
+    scenario: &Scenario,
+    view: TerrainView<'_>,
+    opts: &GameOptions,
+    referee: &Referee<'_>,
+    host: &mut H,
+    started: Instant,
+    rec: Recorded,
+) -> Result<GameReport, GameError> {
+    let Recorded {
+        mut paths,
+        ticks,
+        mut events,
+    } = rec;
     let outcome = referee.outcome().expect("the loop ends on an outcome");
     let finals: Vec<(AgentRole, Cell)> = referee.tallies().map(|t| (t.role, t.position)).collect();
     host.finish(&finals)?;
@@ -552,30 +589,7 @@ pub fn play_on<H: Host>(
         slow_decisions = host.slow_decisions(),
         "game over"
     );
-    let mut agents = Roles::default();
-    for t in referee.tallies() {
-        let mut r = AgentResult::from_tally(t, host.decision_us(t.role));
-        r.restarts = host.restarts(t.role);
-        agents.set(t.role, r);
-    }
-    let hash = referee.trajectory_hash();
-    let result = GameResult {
-        scenario: scenario.name.clone(),
-        mode: scenario.mode.name().into(),
-        seed: scenario.seed,
-        outcome,
-        ticks: referee.tick(),
-        agents,
-        capture: referee.capture().map(|c| CaptureRecord {
-            tick: c.tick,
-            evader: c.evader,
-            pursuer: c.pursuer,
-        }),
-        trajectory_hash: hash.clone(),
-        events: events.clone(),
-        world_restarts: host.world_restarts(),
-        reference: None,
-    };
+    let result = game_result(scenario, referee, host, events.clone());
     let replay = opts.record.then(|| Replay {
         header: ReplayHeader {
             learners: learner_starts(scenario, &opts.learners),
@@ -587,7 +601,7 @@ pub fn play_on<H: Host>(
             kind: "end".into(),
             outcome,
             ticks: referee.tick(),
-            trajectory_hash: hash,
+            trajectory_hash: result.trajectory_hash.clone(),
         },
     });
     if !opts.record {
@@ -599,4 +613,38 @@ pub fn play_on<H: Host>(
         paths,
         learners: host.learners(),
     })
+}
+
+/// The end's result: outcome, each agent's tallies and decision times,
+/// the capture and the trajectory hash.
+fn game_result<H: Host>(
+    scenario: &Scenario,
+    referee: &Referee<'_>,
+    host: &H,
+    events: Vec<EventRecord>,
+) -> GameResult {
+    let outcome = referee.outcome().expect("the loop ends on an outcome");
+    let mut agents = Roles::default();
+    for t in referee.tallies() {
+        let mut r = AgentResult::from_tally(t, host.decision_us(t.role));
+        r.restarts = host.restarts(t.role);
+        agents.set(t.role, r);
+    }
+    GameResult {
+        scenario: scenario.name.clone(),
+        mode: scenario.mode.name().into(),
+        seed: scenario.seed,
+        outcome,
+        ticks: referee.tick(),
+        agents,
+        capture: referee.capture().map(|c| CaptureRecord {
+            tick: c.tick,
+            evader: c.evader,
+            pursuer: c.pursuer,
+        }),
+        trajectory_hash: referee.trajectory_hash(),
+        events,
+        world_restarts: host.world_restarts(),
+        reference: None,
+    }
 }
