@@ -10,9 +10,12 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
 use peg_ipc::{Domain, IpcError, Waited, wait_for};
 use peg_learner::values;
-use peg_protocol::shm::{self, MoveMsg, ObsMsg, services, supervisor_event, world_event};
+use peg_protocol::shm::{
+    self, MoveMsg, ObsMsg, TerrainHeader, services, supervisor_event, world_event,
+};
 use std::time::{Duration, Instant};
 
 fn iox(what: &str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError + '_ {
@@ -21,6 +24,7 @@ fn iox(what: &str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError + '_ {
 
 type BytesIn = Subscriber<ipc::Service, [u8], ()>;
 type BytesOut = Publisher<ipc::Service, [u8], ()>;
+type TerrainSample = Sample<ipc::Service, [u8], TerrainHeader>;
 
 /// The agent's ports once attached.
 struct ShmLink {
@@ -120,47 +124,11 @@ pub fn run(args: &Args) -> Result<()> {
     // not the wait for the world to build and publish its terrain.
     let attach_started = Instant::now();
     let node = domain.node(role)?;
-    let terrain = services::terrain(&node, &domain)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| iox("terrain subscriber")(&e))?;
-    let terrain_ready = services::listener(&node, &domain, shm::TERRAIN)?;
-    let world = services::notifier(&node, &domain, shm::WORLD_EVENTS)?;
+    let ports = TerrainPorts::open(&node, &domain)?;
     let setup = attach_started.elapsed();
-    let mut arrived = Instant::now();
-    let mut sample = None;
-    while sample.is_none() {
-        world
-            .notify_with_custom_event_id(EventId::new(world_event::ATTACH))
-            .map_err(|e| iox("attach request")(&e))?;
-        let got = wait_for(
-            &terrain_ready,
-            (Instant::now() + Duration::from_millis(100)).min(attach_deadline),
-            Duration::ZERO,
-            || {
-                let t = Instant::now();
-                let here = terrain.has_samples().unwrap_or(false);
-                if here {
-                    arrived = t;
-                }
-                here
-            },
-            || false,
-        )?;
-        match got {
-            Waited::Ready => {
-                sample = terrain.receive().map_err(|e| iox("terrain receive")(&e))?;
-            }
-            Waited::Stopped => return Ok(()),
-            Waited::TimedOut if Instant::now() >= attach_deadline => bail!(
-                "no terrain from the world of game `{}` within {} ms",
-                args.game,
-                args.attach_timeout_ms
-            ),
-            Waited::TimedOut => {}
-        }
-    }
-    let sample = sample.expect("loop ends with a sample");
+    let Some((sample, arrived)) = ports.wait(args, attach_deadline)? else {
+        return Ok(());
+    };
     let (view, agent, rates, attach) = attach_agent(
         sample.user_header(),
         sample.payload(),
@@ -169,44 +137,129 @@ pub fn run(args: &Args) -> Result<()> {
         arrived,
         "",
     )?;
-    let values = match rates {
-        Some(_) => Some((
-            services::values(&node, &domain, &shm::values_service(role))?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("values subscriber")(&e))?,
-            services::values(&node, &domain, &shm::learned_service(role))?
-                .publisher_builder()
-                .initial_max_slice_len(values::MAX_FILE_LEN)
-                .max_loaned_samples(1)
-                .create()
-                .map_err(|e| iox("learned publisher")(&e))?,
-        )),
-        None => None,
-    };
-    let restore = match args.resume {
-        true => Some(
-            services::values(&node, &domain, &shm::restore_service(role))?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| iox("restore subscriber")(&e))?,
-        ),
-        false => None,
-    };
-    let mut link = ShmLink {
-        obs: services::obs(&node, &domain, role)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| iox("observation subscriber")(&e))?,
-        obs_ready: services::listener(&node, &domain, &shm::obs_service(role))?,
-        moves: services::moves(&node, &domain, role)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| iox("move publisher")(&e))?,
-        supervisor: services::notifier(&node, &domain, shm::SUPERVISOR_EVENTS)?,
-        values,
-        restore,
-        spin: Duration::from_micros(args.spin_us),
-    };
+    let mut link = ShmLink::open(&node, &domain, role, rates.is_some(), args)?;
     serve(&mut link, view, agent, rates, attach, args)
+}
+
+/// The ports the agent attaches with, kept until it exits. The fields are
+/// dropped in the reverse of their opening order.
+struct TerrainPorts {
+    world: Notifier<ipc::Service>,
+    terrain_ready: Listener<ipc::Service>,
+    terrain: Subscriber<ipc::Service, [u8], TerrainHeader>,
+}
+
+impl TerrainPorts {
+    /// Attach, first phase: the terrain subscriber, its listener and the
+    /// notifier to the world.
+    fn open(node: &Node<ipc::Service>, domain: &Domain) -> Result<TerrainPorts> {
+        Ok(TerrainPorts {
+            terrain: services::terrain(node, domain)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("terrain subscriber")(&e))?,
+            terrain_ready: services::listener(node, domain, shm::TERRAIN)?,
+            world: services::notifier(node, domain, shm::WORLD_EVENTS)?,
+        })
+    }
+
+    /// Attach, second phase: asks the world for the terrain until its
+    /// sample is here; the sample and when it arrived, or `None` on a stop
+    /// signal.
+    fn wait(
+        &self,
+        args: &Args,
+        attach_deadline: Instant,
+    ) -> Result<Option<(TerrainSample, Instant)>> {
+        let mut arrived = Instant::now();
+        let mut sample = None;
+        while sample.is_none() {
+            self.world
+                .notify_with_custom_event_id(EventId::new(world_event::ATTACH))
+                .map_err(|e| iox("attach request")(&e))?;
+            let got = wait_for(
+                &self.terrain_ready,
+                (Instant::now() + Duration::from_millis(100)).min(attach_deadline),
+                Duration::ZERO,
+                || {
+                    let t = Instant::now();
+                    let here = self.terrain.has_samples().unwrap_or(false);
+                    if here {
+                        arrived = t;
+                    }
+                    here
+                },
+                || false,
+            )?;
+            match got {
+                Waited::Ready => {
+                    sample = self
+                        .terrain
+                        .receive()
+                        .map_err(|e| iox("terrain receive")(&e))?;
+                }
+                Waited::Stopped => return Ok(None),
+                Waited::TimedOut if Instant::now() >= attach_deadline => bail!(
+                    "no terrain from the world of game `{}` within {} ms",
+                    args.game,
+                    args.attach_timeout_ms
+                ),
+                Waited::TimedOut => {}
+            }
+        }
+        let sample = sample.expect("loop ends with a sample");
+        Ok(Some((sample, arrived)))
+    }
+}
+
+impl ShmLink {
+    /// Build, once the agent is: opens its role's services (the value
+    /// services when `learns`, `restore/<role>` on a restart).
+    fn open(
+        node: &Node<ipc::Service>,
+        domain: &Domain,
+        role: &str,
+        learns: bool,
+        args: &Args,
+    ) -> Result<ShmLink> {
+        let values = match learns {
+            true => Some((
+                services::values(node, domain, &shm::values_service(role))?
+                    .subscriber_builder()
+                    .create()
+                    .map_err(|e| iox("values subscriber")(&e))?,
+                services::values(node, domain, &shm::learned_service(role))?
+                    .publisher_builder()
+                    .initial_max_slice_len(values::MAX_FILE_LEN)
+                    .max_loaned_samples(1)
+                    .create()
+                    .map_err(|e| iox("learned publisher")(&e))?,
+            )),
+            false => None,
+        };
+        let restore = match args.resume {
+            true => Some(
+                services::values(node, domain, &shm::restore_service(role))?
+                    .subscriber_builder()
+                    .create()
+                    .map_err(|e| iox("restore subscriber")(&e))?,
+            ),
+            false => None,
+        };
+        Ok(ShmLink {
+            obs: services::obs(node, domain, role)?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| iox("observation subscriber")(&e))?,
+            obs_ready: services::listener(node, domain, &shm::obs_service(role))?,
+            moves: services::moves(node, domain, role)?
+                .publisher_builder()
+                .create()
+                .map_err(|e| iox("move publisher")(&e))?,
+            supervisor: services::notifier(node, domain, shm::SUPERVISOR_EVENTS)?,
+            values,
+            restore,
+            spin: Duration::from_micros(args.spin_us),
+        })
+    }
 }
