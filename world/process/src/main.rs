@@ -11,8 +11,13 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 use peg_ipc::Domain;
 use peg_protocol::shm::{self, TerrainHeader, services, supervisor_event, world_event};
 use peg_world::{Scenario, build_terrain};
@@ -62,67 +67,10 @@ fn run(args: &Args) -> Result<()> {
     let scenario = Scenario::load(&args.scenario)?;
     let text =
         std::fs::read_to_string(&args.scenario).with_context(|| format!("reading {label}"))?;
-    let started = Instant::now();
-    let layers = match (&args.terrain, &args.digest) {
-        (Some(file), Some(digest)) => Layers::load(file, digest, &scenario)?,
-        _ => Layers::Built(build_terrain(&scenario, &label)?),
-    };
-    let (width, height) = layers.size();
-    tracing::info!(
-        width,
-        height,
-        ms = started.elapsed().as_millis() as u64,
-        loaded = args.terrain.is_some(),
-        "terrain ready"
-    );
+    let layers = terrain_layers(args, &scenario, &label)?;
 
     let node = domain.node("world")?;
-    // Listen before publishing: an agent that subscribed before the send
-    // gets the sample from it and the wake-up below; one that subscribes
-    // later asks (ATTACH), which this listener is there to hear.
-    let terrain_ready = services::event(&node, &domain, shm::TERRAIN)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| peg_ipc::IpcError::iox("terrain notifier", e))?;
-    let wake = services::event(&node, &domain, shm::WORLD_EVENTS)?
-        .listener_builder()
-        .create()
-        .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
-    let terrain_svc = services::terrain(&node, &domain)?;
-    let len = shm::terrain_len(width as usize * height as usize, text.len());
-    let publisher = terrain_svc
-        .publisher_builder()
-        .initial_max_slice_len(len)
-        .max_loaned_samples(1)
-        .create()
-        .map_err(|e| peg_ipc::IpcError::iox("terrain publisher", e))?;
-    let mut digest = [0u8; 64];
-    digest.copy_from_slice(layers.digest().as_bytes());
-    let mut sample = publisher
-        .loan_slice_uninit(len)
-        .map_err(|e| peg_ipc::IpcError::iox("terrain sample", e))?;
-    *sample.user_header_mut() = TerrainHeader {
-        protocol: shm::PROTOCOL,
-        width,
-        height,
-        scenario_len: u32::try_from(text.len()).context("scenario too long")?,
-        digest,
-    };
-    // Write the bytes in place: no terrain-sized temporary.
-    let out = sample.payload_mut();
-    // SAFETY: `MaybeUninit<u8>` and `u8` have the same layout; every byte
-    // is written by `write_terrain` before `assume_init`.
-    let bytes = unsafe { std::slice::from_raw_parts_mut(out.as_mut_ptr().cast::<u8>(), out.len()) };
-    layers.write(&text, bytes);
-    // SAFETY: fully initialised above.
-    let sample = unsafe { sample.assume_init() };
-    sample
-        .send()
-        .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
-    drop(layers);
-    terrain_ready
-        .notify()
-        .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
+    let terrain = Published::publish(&node, &domain, layers, &text)?;
     let commits = services::commit(&node, &domain)?
         .subscriber_builder()
         .create()
@@ -138,8 +86,118 @@ fn run(args: &Args) -> Result<()> {
     supervisor
         .notify_with_custom_event_id(EventId::new(supervisor_event::WORLD_READY))
         .map_err(|e| peg_ipc::IpcError::iox("world ready", e))?;
-    tracing::info!(game = %args.game, bytes = len, "terrain published");
+    tracing::info!(game = %args.game, bytes = terrain.len, "terrain published");
+    serve(args, &terrain, &commits, &state)
+}
 
+/// The first phase: builds the scenario's terrain layers, or loads them
+/// (`--terrain`, with `--digest`).
+fn terrain_layers(args: &Args, scenario: &Scenario, label: &str) -> Result<Layers> {
+    let started = Instant::now();
+    let layers = match (&args.terrain, &args.digest) {
+        (Some(file), Some(digest)) => Layers::load(file, digest, scenario)?,
+        _ => Layers::Built(build_terrain(scenario, label)?),
+    };
+    let (width, height) = layers.size();
+    tracing::info!(
+        width,
+        height,
+        ms = started.elapsed().as_millis() as u64,
+        loaded = args.terrain.is_some(),
+        "terrain ready"
+    );
+    Ok(layers)
+}
+
+/// The published terrain and the ports that hand it to attaching agents,
+/// kept while the world serves. The fields are dropped in the reverse of
+/// their opening order.
+struct Published {
+    publisher: Publisher<ipc::Service, [u8], TerrainHeader>,
+    _service: PortFactory<ipc::Service, [u8], TerrainHeader>,
+    wake: Listener<ipc::Service>,
+    terrain_ready: Notifier<ipc::Service>,
+    /// The sample's length in bytes.
+    len: usize,
+}
+
+impl Published {
+    /// The second phase: publishes the terrain (the layers and the
+    /// scenario's `text`) in one sample and wakes the agents already
+    /// subscribed; the layers are dropped once written.
+    fn publish(
+        node: &Node<ipc::Service>,
+        domain: &Domain,
+        layers: Layers,
+        text: &str,
+    ) -> Result<Published> {
+        let (width, height) = layers.size();
+        // Listen before publishing: an agent that subscribed before the send
+        // gets the sample from it and the wake-up below; one that subscribes
+        // later asks (ATTACH), which this listener is there to hear.
+        let terrain_ready = services::event(node, domain, shm::TERRAIN)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| peg_ipc::IpcError::iox("terrain notifier", e))?;
+        let wake = services::event(node, domain, shm::WORLD_EVENTS)?
+            .listener_builder()
+            .create()
+            .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
+        let terrain_svc = services::terrain(node, domain)?;
+        let len = shm::terrain_len(width as usize * height as usize, text.len());
+        let publisher = terrain_svc
+            .publisher_builder()
+            .initial_max_slice_len(len)
+            .max_loaned_samples(1)
+            .create()
+            .map_err(|e| peg_ipc::IpcError::iox("terrain publisher", e))?;
+        let mut digest = [0u8; 64];
+        digest.copy_from_slice(layers.digest().as_bytes());
+        let mut sample = publisher
+            .loan_slice_uninit(len)
+            .map_err(|e| peg_ipc::IpcError::iox("terrain sample", e))?;
+        *sample.user_header_mut() = TerrainHeader {
+            protocol: shm::PROTOCOL,
+            width,
+            height,
+            scenario_len: u32::try_from(text.len()).context("scenario too long")?,
+            digest,
+        };
+        // Write the bytes in place: no terrain-sized temporary.
+        let out = sample.payload_mut();
+        // SAFETY: `MaybeUninit<u8>` and `u8` have the same layout; every byte
+        // is written by `write_terrain` before `assume_init`.
+        let bytes =
+            unsafe { std::slice::from_raw_parts_mut(out.as_mut_ptr().cast::<u8>(), out.len()) };
+        layers.write(text, bytes);
+        // SAFETY: fully initialised above.
+        let sample = unsafe { sample.assume_init() };
+        sample
+            .send()
+            .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
+        drop(layers);
+        terrain_ready
+            .notify()
+            .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
+        Ok(Published {
+            publisher,
+            _service: terrain_svc,
+            wake,
+            terrain_ready,
+            len,
+        })
+    }
+}
+
+/// The last phase: serves until stopped, waking only when asked: attach
+/// requests (the terrain handed to new subscribers) and commits
+/// (republished as the game's state).
+fn serve(
+    args: &Args,
+    terrain: &Published,
+    commits: &Subscriber<ipc::Service, shm::GameState, ()>,
+    state: &Publisher<ipc::Service, shm::GameState, ()>,
+) -> Result<()> {
     let idle = Duration::from_secs(args.idle_timeout_s);
     let mut last = Instant::now();
     loop {
@@ -147,7 +205,7 @@ fn run(args: &Args) -> Result<()> {
         let mut woke = false;
         // A signal (SIGCONT after a SIGSTOP, a stop signal) only ends
         // this slice early: the flags below decide.
-        peg_ipc::timed_wait(&wake, peg_ipc::WAIT_SLICE, |a| {
+        peg_ipc::timed_wait(&terrain.wake, peg_ipc::WAIT_SLICE, |a| {
             woke = true;
             stop |= a.id.as_value() == world_event::STOP;
         })?;
@@ -155,10 +213,12 @@ fn run(args: &Args) -> Result<()> {
             last = Instant::now();
             // Attach requests: hand the history (the terrain) to new
             // subscribers, then wake them.
-            publisher
+            terrain
+                .publisher
                 .update_connections()
                 .map_err(|e| peg_ipc::IpcError::iox("terrain connections", e))?;
-            terrain_ready
+            terrain
+                .terrain_ready
                 .notify()
                 .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
             while let Some(c) = commits
