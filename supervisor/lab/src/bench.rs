@@ -158,6 +158,9 @@ struct Gathered {
     startup: Duration,
 }
 
+/// What each transport gathered, in the order of the bench's transports.
+type Over = Vec<(Transport, Gathered)>;
+
 /// What to bench.
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
@@ -197,6 +200,35 @@ pub fn run(
         .iter()
         .map(|a| a.role)
         .collect();
+    let (inproc, over, turns) = play_games(scenario, label, opts, &mut *progress, &roles)?;
+    let attach_ms = attach_times(scenario, label, opts, progress, &over)?;
+    let report = report(scenario, opts, &inproc, &over, &attach_ms, turns);
+    let (_, g) = &over[0];
+    let timings = BenchTimings {
+        decisions: g.decisions.clone(),
+        turn: Layouts {
+            multi_process: g.turn.clone(),
+            in_process: inproc.turn.clone(),
+        },
+        overhead: g.overhead.clone(),
+        transports: over
+            .iter()
+            .map(|(t, g)| (*t, g.turn.clone(), g.overhead.clone()))
+            .collect(),
+    };
+    Ok((report, timings))
+}
+
+/// The bench's first phase: plays each seed in process and over each
+/// transport, checking that both give the same trajectory; what each
+/// layout gathered, and the turns played.
+fn play_games(
+    scenario: &Scenario,
+    label: &str,
+    opts: &BenchOptions,
+    progress: Progress<'_>,
+    roles: &[AgentRole],
+) -> Result<(Gathered, Over, u64), BenchError> {
     let fresh = || Gathered {
         decisions: roles.iter().map(|&r| (r, Timing::default())).collect(),
         ..Gathered::default()
@@ -219,7 +251,7 @@ pub fn run(
 
         progress(&format!("seed {} in process", s.seed));
         let t0 = Instant::now();
-        let (a, turn, dec) = play_in_process(&s, &terrain, label, &game_opts, &roles)?;
+        let (a, turn, dec) = play_in_process(&s, &terrain, label, &game_opts, roles)?;
         inproc.wall += t0.elapsed();
         inproc.turn.add(&turn);
         add_decisions(&mut inproc.decisions, &dec);
@@ -233,10 +265,10 @@ pub fn run(
             let t0 = Instant::now();
             let (b, stats, dec) = match transport {
                 Transport::Iceoryx2 => {
-                    play_processes::<ShmLink>(&s, &terrain, label, &game_opts, &launch, &roles)?
+                    play_processes::<ShmLink>(&s, &terrain, label, &game_opts, &launch, roles)?
                 }
                 Transport::Uds => {
-                    play_processes::<UdsLink>(&s, &terrain, label, &game_opts, &launch, &roles)?
+                    play_processes::<UdsLink>(&s, &terrain, label, &game_opts, &launch, roles)?
                 }
             };
             g.wall += t0.elapsed();
@@ -256,6 +288,18 @@ pub fn run(
         turns += u64::from(a.result.ticks);
     }
 
+    Ok((inproc, over, turns))
+}
+
+/// The bench's second phase: the attach time over each transport on each
+/// terrain side, in ms by side.
+fn attach_times(
+    scenario: &Scenario,
+    label: &str,
+    opts: &BenchOptions,
+    progress: Progress<'_>,
+    over: &[(Transport, Gathered)],
+) -> Result<Vec<BTreeMap<String, f64>>, BenchError> {
     let mut attach_ms: Vec<BTreeMap<String, f64>> = vec![BTreeMap::new(); over.len()];
     for &side in &opts.attach_sides {
         let (s, terrain) = attach_terrain(scenario, side, label)?;
@@ -276,6 +320,19 @@ pub fn run(
         }
     }
 
+    Ok(attach_ms)
+}
+
+/// The bench's report: the first transport's numbers against the in-process
+/// ones, and each transport's when there are several.
+fn report(
+    scenario: &Scenario,
+    opts: &BenchOptions,
+    inproc: &Gathered,
+    over: &[(Transport, Gathered)],
+    attach_ms: &[BTreeMap<String, f64>],
+    turns: u64,
+) -> BenchReport {
     let (first, g) = &over[0];
     let agents = g
         .decisions
@@ -294,7 +351,7 @@ pub fn run(
         .collect();
     let transports = (over.len() > 1).then(|| {
         over.iter()
-            .zip(&attach_ms)
+            .zip(attach_ms)
             .map(|((t, g), attach)| {
                 (
                     t.name().to_string(),
@@ -309,7 +366,7 @@ pub fn run(
             })
             .collect()
     });
-    let report = BenchReport {
+    BenchReport {
         games: opts.games,
         turns,
         agents,
@@ -326,20 +383,7 @@ pub fn run(
         transport: first.name().into(),
         seed: scenario.seed,
         transports,
-    };
-    let timings = BenchTimings {
-        decisions: g.decisions.clone(),
-        turn: Layouts {
-            multi_process: g.turn.clone(),
-            in_process: inproc.turn.clone(),
-        },
-        overhead: g.overhead.clone(),
-        transports: over
-            .iter()
-            .map(|(t, g)| (*t, g.turn.clone(), g.overhead.clone()))
-            .collect(),
-    };
-    Ok((report, timings))
+    }
 }
 
 fn add_decisions(acc: &mut [(AgentRole, Timing)], dec: &[(AgentRole, Timing)]) {
