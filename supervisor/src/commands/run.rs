@@ -17,9 +17,9 @@ use peg_supervisor::learning;
 use peg_supervisor::result::GameResult;
 use peg_supervisor::snapshot::{self, SnapshotObserver};
 use peg_viz::Marker;
-use peg_world::Mode;
+use peg_world::{Mode, Scenario, Terrain};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -96,30 +96,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         print!("{}", scenario.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
-    if args.values.is_some() && !scenario.mode.learns() {
-        bail!(
-            "--values: value files belong to the learning modes (single-learn, pe-learn), \
-             and mode `{}` does not learn",
-            scenario.mode.name()
-        );
-    }
-    if !args.snapshot.is_empty() && args.out.is_none() {
-        bail!("--snapshot: needs --out DIR, the folder the pictures are written to");
-    }
-    if args.snapshot.contains(&0) {
-        bail!("--snapshot: ticks count from 1 (the first tick); 0 is not a tick");
-    }
-    if args.deadline_ms == 0 {
-        bail!("--deadline-ms: must be at least 1");
-    }
-    if args.transport == Some(RunTransport::Uds)
-        && (args.in_process || !args.snapshot.is_empty() || args.watch)
-    {
-        bail!(
-            "--transport uds: connects agent processes, but --in-process, --snapshot and \
-             --watch run the game in process"
-        );
-    }
+    check_args(&args, &scenario)?;
     let transport = match args.transport {
         Some(RunTransport::Uds) => peg_supervisor::Transport::Uds,
         _ => peg_supervisor::Transport::Iceoryx2,
@@ -151,17 +128,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     // Snapshots are read from the agents' memory, so those games stay in process.
     // The live view (--watch) watches the in-process host.
     let multi = !args.in_process && args.snapshot.is_empty() && !args.watch;
-    let mut watch = if args.watch {
-        crate::watch::Watch::start(
-            terrain.view(),
-            &scenario,
-            &r.label,
-            "--watch",
-            "leave --watch out (--out DIR and `peg replay` show a game afterwards)",
-        )?
-    } else {
-        crate::watch::Watch::off(terrain.view(), &scenario, &r.label)
-    };
+    let mut watch = start_watch(args.watch, &terrain, &scenario, &r.label)?;
     let mut report = if multi {
         // The fuzzy systems are checked here too, so bad input exits 2
         // before any process starts.
@@ -193,53 +160,145 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         learning::save(&scenario, &digest, dir, &report.learners)?;
     }
     let result_json = serde_json::to_string_pretty(&report.result)? + "\n";
-    let mut snapshot_names: Vec<String> = Vec::new();
-    if let Some(out) = &args.out {
-        let replay = report
-            .replay
-            .as_ref()
-            .context("a recorded game has a replay")?
-            .to_jsonl();
-        let png = peg_viz::encode_png(&map(&scenario, &terrain, &report))?;
-        let mut pictures = Vec::new();
-        for t in snapshots.taken() {
-            let p = snapshot::picture(t, &scenario, terrain.view(), &r.label);
-            let bytes = peg_viz::encode_png(&peg_viz::snapshot::render(&p))?;
-            pictures.push((snapshot::file_name(t), bytes));
-        }
-        let mut files: Vec<(&str, &[u8])> = vec![
-            ("result.json", result_json.as_bytes()),
-            ("replay.jsonl", &replay),
-            ("map.png", &png),
-        ];
-        files.extend(pictures.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
-        write_all_atomically(out, &files)?;
-        for t in snapshots.missing() {
-            eprintln!(
-                "note: --snapshot {t}: the game ended after {} tick{}; no picture for it",
-                snapshots.played(),
-                if snapshots.played() == 1 { "" } else { "s" }
-            );
-        }
-        snapshot_names = pictures.into_iter().map(|(n, _)| n).collect();
+    let snapshot_names = match &args.out {
+        Some(out) => write_out(
+            out,
+            &scenario,
+            &terrain,
+            &r.label,
+            &report,
+            &snapshots,
+            &result_json,
+        )?,
+        None => Vec::new(),
+    };
+    print_report(
+        args.json,
+        args.out.as_deref(),
+        &r.label,
+        &report.result,
+        &result_json,
+        &snapshot_names,
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The checks of the arguments against each other and the scenario, before
+/// anything is built.
+fn check_args(args: &RunArgs, scenario: &Scenario) -> Result<()> {
+    if args.values.is_some() && !scenario.mode.learns() {
+        bail!(
+            "--values: value files belong to the learning modes (single-learn, pe-learn), \
+             and mode `{}` does not learn",
+            scenario.mode.name()
+        );
     }
-    if args.json {
+    if !args.snapshot.is_empty() && args.out.is_none() {
+        bail!("--snapshot: needs --out DIR, the folder the pictures are written to");
+    }
+    if args.snapshot.contains(&0) {
+        bail!("--snapshot: ticks count from 1 (the first tick); 0 is not a tick");
+    }
+    if args.deadline_ms == 0 {
+        bail!("--deadline-ms: must be at least 1");
+    }
+    if args.transport == Some(RunTransport::Uds)
+        && (args.in_process || !args.snapshot.is_empty() || args.watch)
+    {
+        bail!(
+            "--transport uds: connects agent processes, but --in-process, --snapshot and \
+             --watch run the game in process"
+        );
+    }
+    Ok(())
+}
+
+/// The live view (`--watch`: `on`), or none.
+fn start_watch<'t>(
+    on: bool,
+    terrain: &'t Terrain,
+    scenario: &Scenario,
+    label: &str,
+) -> Result<crate::watch::Watch<'t>> {
+    Ok(if on {
+        crate::watch::Watch::start(
+            terrain.view(),
+            scenario,
+            label,
+            "--watch",
+            "leave --watch out (--out DIR and `peg replay` show a game afterwards)",
+        )?
+    } else {
+        crate::watch::Watch::off(terrain.view(), scenario, label)
+    })
+}
+
+/// After the game, with `--out`: the result, the replay, the map and the
+/// snapshot pictures, written together; the pictures' file names.
+fn write_out(
+    out: &Path,
+    scenario: &Scenario,
+    terrain: &Terrain,
+    label: &str,
+    report: &GameReport,
+    snapshots: &SnapshotObserver,
+    result_json: &str,
+) -> Result<Vec<String>> {
+    let replay = report
+        .replay
+        .as_ref()
+        .context("a recorded game has a replay")?
+        .to_jsonl();
+    let png = peg_viz::encode_png(&map(scenario, terrain, report))?;
+    let mut pictures = Vec::new();
+    for t in snapshots.taken() {
+        let p = snapshot::picture(t, scenario, terrain.view(), label);
+        let bytes = peg_viz::encode_png(&peg_viz::snapshot::render(&p))?;
+        pictures.push((snapshot::file_name(t), bytes));
+    }
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("result.json", result_json.as_bytes()),
+        ("replay.jsonl", &replay),
+        ("map.png", &png),
+    ];
+    files.extend(pictures.iter().map(|(n, b)| (n.as_str(), b.as_slice())));
+    write_all_atomically(out, &files)?;
+    for t in snapshots.missing() {
+        eprintln!(
+            "note: --snapshot {t}: the game ended after {} tick{}; no picture for it",
+            snapshots.played(),
+            if snapshots.played() == 1 { "" } else { "s" }
+        );
+    }
+    Ok(pictures.into_iter().map(|(n, _)| n).collect())
+}
+
+/// The game's end on stdout: the result as JSON (`--json`: `json`) or the
+/// summary and the files written into `out`.
+fn print_report(
+    json: bool,
+    out: Option<&Path>,
+    label: &str,
+    result: &GameResult,
+    result_json: &str,
+    snapshot_names: &[String],
+) {
+    if json {
         print!("{result_json}");
     } else {
-        print!("{}", summary(&r.label, &report.result));
-        if let Some(out) = &args.out {
+        print!("{}", summary(label, result));
+        if let Some(out) = out {
             println!(
                 "wrote {}, {} and {}",
                 out.join("result.json").display(),
                 out.join("replay.jsonl").display(),
                 out.join("map.png").display()
             );
-            for n in &snapshot_names {
+            for n in snapshot_names {
                 println!("wrote {}", out.join(n).display());
             }
         }
     }
-    Ok(ExitCode::SUCCESS)
 }
 
 /// A game id unique on this machine: process id and start time.
