@@ -211,34 +211,14 @@ pub fn picture(
         _ => "pausing",
     };
     let Some(d) = &t.decision else {
-        return SnapshotPicture {
-            title: format!("{role}, tick {}: {idle_word}, no decision recorded", t.tick),
-            lines: vec![format!(
-                "{label}, mode {}, seed {}",
-                scenario.mode.name(),
-                scenario.seed
-            )],
-            role: role.into(),
-            passes: Vec::new(),
-            temp: None,
-            chosen: None,
-            opponent: None,
-            context: None,
-        };
+        return undecided(t, scenario, label, idle_word);
     };
     let snap = d.snapshot.as_ref();
     let pos = snap.map_or(d.position, |s| s.position);
     let off = |c: Cell| -> Offset { (c.x - pos.x, c.y - pos.y) };
     let kind = snap.map_or_else(|| action_kind(d.action), |s| Some(s.kind));
     let kind_word = kind.map_or("no", StepKind::name);
-    let metarule = snap
-        .and_then(|s| s.metarule)
-        .map_or("no metarule".to_string(), |m| {
-            format!(
-                "metarule {m} ({})",
-                FIRES.get(m.wrapping_sub(1)).copied().unwrap_or("?")
-            )
-        });
+    let metarule = metarule_text(snap);
     let when = match t.idle {
         None => String::new(),
         Some(_) => format!(" ({idle_word}: its decision of tick {})", d.tick),
@@ -254,72 +234,17 @@ pub fn picture(
         AgentRole::Pursuer => "evader",
         AgentRole::Rover => "",
     };
-    let final_target: Option<Cell> = snap
-        .and_then(|s| s.pass1.as_ref().map(|p| p.target))
-        .or(match (t.role, d.intel) {
-            (AgentRole::Pursuer, Some(Intel::Sensed(e))) => Some(e),
-            (AgentRole::Pursuer, _) => None,
-            _ => destination,
-        })
-        .or_else(|| {
-            snap.filter(|s| s.kind == StepKind::Greedy)
-                .and_then(|s| s.pass2.as_ref().map(|p| p.target))
-        });
-    let intel_text = match d.intel {
-        None | Some(Intel::None) => "no opponent".to_string(),
-        Some(Intel::Sensed(c)) => format!("{opponent_role} sensed at {c}"),
-        Some(Intel::Octant { octant, age }) => format!(
-            "{opponent_role} in octant {octant} ({:.0} deg), reported {age} decision{} ago",
-            octant_bearing(octant),
-            if age == 1 { "" } else { "s" }
-        ),
-    };
-    let target_arrow: Option<Offset> = final_target.map(off).or(match d.intel {
-        Some(Intel::Octant { octant, .. }) => {
-            let aim =
-                Cell::new(0, 0).offset(peg_world::geometry::heading(octant_bearing(octant)) * 30.0);
-            Some((aim.x, aim.y))
-        }
-        _ => None,
-    });
-    let target_text = match (t.role, final_target, d.intel) {
-        (AgentRole::Pursuer, Some(c), Some(Intel::Octant { octant, .. })) => {
-            format!("final target {c}: a point along the evader's octant {octant}")
-        }
-        (AgentRole::Pursuer, Some(c), _) => format!("final target {c}: the evader"),
-        (AgentRole::Pursuer, None, _) => "final target: along the evader's octant".to_string(),
-        (_, Some(c), _) => format!("final target {c}, {:.1} cells away", pos.distance(c)),
-        (_, None, _) => "no final target".to_string(),
-    };
+    let final_target = final_target(t.role, d, snap, destination);
+    let intel_text = intel_text(d.intel, opponent_role);
+    let target_arrow = target_arrow(final_target.map(off), d.intel);
+    let target_text = target_text(t.role, final_target, d.intel, pos);
     let temp = snap.and_then(|s| s.temp_destination);
     let chosen = snap.and_then(|s| s.chosen).or_else(|| match d.action {
         Action::Moved { step, .. } => Some(pos.step(step)),
         Action::Rejected { target, .. } => Some(target),
         _ => None,
     });
-    let outcome = match d.action {
-        Action::Moved { step, pause, .. } => format!(
-            "moved {step:?} to {}{}",
-            pos.step(step),
-            if pause > 0 {
-                format!(
-                    ", then paused {pause} tick{}",
-                    if pause == 1 { "" } else { "s" }
-                )
-            } else {
-                String::new()
-            }
-        ),
-        Action::NoMove { .. } => "no legal move and nothing to backtrack to: stayed".into(),
-        Action::Rejected { target, reason, .. } => format!(
-            "proposed {target}, rejected by the referee ({})",
-            reason.describe()
-        ),
-        Action::Refused { reason } => {
-            format!("answer refused by the referee ({})", reason.describe())
-        }
-        Action::Pause | Action::Missed => "no decision".into(),
-    };
+    let outcome = outcome_text(&d.action, pos);
     let mut lines = vec![
         format!(
             "{label}, mode {}, seed {}  |  {target_text}  |  {intel_text}",
@@ -345,15 +270,7 @@ pub fn picture(
         intel: d.intel,
     };
     let passes = match snap {
-        None => vec![PassRow {
-            heading: "No maps".into(),
-            content: PassContent::Missing(match kind {
-                Some(StepKind::Unwet) => "unwet step: backing out of a wetted window \
-                     along its own path (SPEC 6.5); no maps are built"
-                    .into(),
-                _ => "the agent recorded no maps for this decision".into(),
-            }),
-        }],
+        None => no_maps(kind),
         Some(s) => passes(s, final_target, &ctx),
     };
 
@@ -371,6 +288,141 @@ pub fn picture(
         opponent,
         context: Some(context(view, pos, target_arrow)),
     }
+}
+
+/// The picture of an agent that recorded no decision yet: its title and
+/// the scenario line only.
+fn undecided(t: &Taken, scenario: &Scenario, label: &str, idle_word: &str) -> SnapshotPicture {
+    let role = t.role.name();
+    SnapshotPicture {
+        title: format!("{role}, tick {}: {idle_word}, no decision recorded", t.tick),
+        lines: vec![format!(
+            "{label}, mode {}, seed {}",
+            scenario.mode.name(),
+            scenario.seed
+        )],
+        role: role.into(),
+        passes: Vec::new(),
+        temp: None,
+        chosen: None,
+        opponent: None,
+        context: None,
+    }
+}
+
+/// The title's metarule: its number and what fires it.
+fn metarule_text(snap: Option<&Snapshot>) -> String {
+    snap.and_then(|s| s.metarule)
+        .map_or("no metarule".to_string(), |m| {
+            format!(
+                "metarule {m} ({})",
+                FIRES.get(m.wrapping_sub(1)).copied().unwrap_or("?")
+            )
+        })
+}
+
+/// The final target: the first pass's, else what the role aims at (the
+/// sensed evader, its destination), else a greedy step's second pass's.
+fn final_target(
+    role: AgentRole,
+    d: &Decided,
+    snap: Option<&Snapshot>,
+    destination: Option<Cell>,
+) -> Option<Cell> {
+    snap.and_then(|s| s.pass1.as_ref().map(|p| p.target))
+        .or(match (role, d.intel) {
+            (AgentRole::Pursuer, Some(Intel::Sensed(e))) => Some(e),
+            (AgentRole::Pursuer, _) => None,
+            _ => destination,
+        })
+        .or_else(|| {
+            snap.filter(|s| s.kind == StepKind::Greedy)
+                .and_then(|s| s.pass2.as_ref().map(|p| p.target))
+        })
+}
+
+/// What the agent knew of its opponent, in words.
+fn intel_text(intel: Option<Intel>, opponent_role: &str) -> String {
+    match intel {
+        None | Some(Intel::None) => "no opponent".to_string(),
+        Some(Intel::Sensed(c)) => format!("{opponent_role} sensed at {c}"),
+        Some(Intel::Octant { octant, age }) => format!(
+            "{opponent_role} in octant {octant} ({:.0} deg), reported {age} decision{} ago",
+            octant_bearing(octant),
+            if age == 1 { "" } else { "s" }
+        ),
+    }
+}
+
+/// The context panel's arrow: to the final target (`target`, an offset
+/// from the agent), else along a reported octant.
+fn target_arrow(target: Option<Offset>, intel: Option<Intel>) -> Option<Offset> {
+    target.or(match intel {
+        Some(Intel::Octant { octant, .. }) => {
+            let aim =
+                Cell::new(0, 0).offset(peg_world::geometry::heading(octant_bearing(octant)) * 30.0);
+            Some((aim.x, aim.y))
+        }
+        _ => None,
+    })
+}
+
+/// The final target, in words.
+fn target_text(
+    role: AgentRole,
+    final_target: Option<Cell>,
+    intel: Option<Intel>,
+    pos: Cell,
+) -> String {
+    match (role, final_target, intel) {
+        (AgentRole::Pursuer, Some(c), Some(Intel::Octant { octant, .. })) => {
+            format!("final target {c}: a point along the evader's octant {octant}")
+        }
+        (AgentRole::Pursuer, Some(c), _) => format!("final target {c}: the evader"),
+        (AgentRole::Pursuer, None, _) => "final target: along the evader's octant".to_string(),
+        (_, Some(c), _) => format!("final target {c}, {:.1} cells away", pos.distance(c)),
+        (_, None, _) => "no final target".to_string(),
+    }
+}
+
+/// What came of the decision, in words.
+fn outcome_text(action: &Action, pos: Cell) -> String {
+    match *action {
+        Action::Moved { step, pause, .. } => format!(
+            "moved {step:?} to {}{}",
+            pos.step(step),
+            if pause > 0 {
+                format!(
+                    ", then paused {pause} tick{}",
+                    if pause == 1 { "" } else { "s" }
+                )
+            } else {
+                String::new()
+            }
+        ),
+        Action::NoMove { .. } => "no legal move and nothing to backtrack to: stayed".into(),
+        Action::Rejected { target, reason, .. } => format!(
+            "proposed {target}, rejected by the referee ({})",
+            reason.describe()
+        ),
+        Action::Refused { reason } => {
+            format!("answer refused by the referee ({})", reason.describe())
+        }
+        Action::Pause | Action::Missed => "no decision".into(),
+    }
+}
+
+/// The maps panel of a decision with no snapshot: why there are none.
+fn no_maps(kind: Option<StepKind>) -> Vec<PassRow> {
+    vec![PassRow {
+        heading: "No maps".into(),
+        content: PassContent::Missing(match kind {
+            Some(StepKind::Unwet) => "unwet step: backing out of a wetted window \
+                 along its own path (SPEC 6.5); no maps are built"
+                .into(),
+            _ => "the agent recorded no maps for this decision".into(),
+        }),
+    }]
 }
 
 struct PanelCtx {
