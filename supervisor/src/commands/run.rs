@@ -89,7 +89,7 @@ pub enum RunTransport {
     Uds,
 }
 
-pub fn run(args: RunArgs) -> Result<ExitCode> {
+pub fn run(mut args: RunArgs) -> Result<ExitCode> {
     let r = args.scenario.resolve(args.mode)?;
     let scenario = r.scenario;
     if args.scenario.print_scenario {
@@ -101,7 +101,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
         Some(RunTransport::Uds) => peg_supervisor::Transport::Uds,
         _ => peg_supervisor::Transport::Iceoryx2,
     };
-    let game_id = match args.game {
+    let game_id = match args.game.take() {
         Some(g) => {
             peg_ipc::check_game_id(&g).context("--game")?;
             g
@@ -111,19 +111,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
 
     // Everything that can be wrong with the input is found here, before
     // the first tick: terrain, positions, fuzzy systems.
-    let terrain = peg_world::build_terrain(&scenario, &r.label)?;
-    let digest = terrain.view().digest();
-    let learners = match &args.values {
-        Some(dir) => learning::load(&scenario, &digest, dir, args.fresh)?,
-        None => Vec::new(),
-    };
-    let opts = GameOptions {
-        record: args.out.is_some(),
-        turn_delay: Duration::from_millis(args.turn_delay_ms),
-        deadline: Some(Duration::from_millis(args.deadline_ms)),
-        game: game_id,
-        learners,
-    };
+    let (terrain, digest, opts) = prepare(&args, &scenario, &r.label, game_id)?;
     let mut snapshots = SnapshotObserver::new(&args.snapshot, &scenario);
     // Snapshots are read from the agents' memory, so those games stay in process.
     // The live view (--watch) watches the in-process host.
@@ -211,6 +199,30 @@ fn check_args(args: &RunArgs, scenario: &Scenario) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The game's input, built before the first tick: the terrain, its digest
+/// and the game's options (with the learners' start values, `--values`).
+fn prepare(
+    args: &RunArgs,
+    scenario: &Scenario,
+    label: &str,
+    game_id: String,
+) -> Result<(Terrain, String, GameOptions)> {
+    let terrain = peg_world::build_terrain(scenario, label)?;
+    let digest = terrain.view().digest();
+    let learners = match &args.values {
+        Some(dir) => learning::load(scenario, &digest, dir, args.fresh)?,
+        None => Vec::new(),
+    };
+    let opts = GameOptions {
+        record: args.out.is_some(),
+        turn_delay: Duration::from_millis(args.turn_delay_ms),
+        deadline: Some(Duration::from_millis(args.deadline_ms)),
+        game: game_id,
+        learners,
+    };
+    Ok((terrain, digest, opts))
 }
 
 /// The live view (`--watch`: `on`), or none.
