@@ -333,61 +333,38 @@ fn missing_file_is_a_read_error_for_load() {
 fn init_or_load_policy() {
     let dir = tempfile::tempdir().unwrap();
     let path = values_path(dir.path(), "evader");
+    // The evader's learner at `path` for the thesis's coding; `fresh`:
+    // start over whatever the file holds.
+    let start = |fresh| {
+        init_or_load(
+            &path,
+            ID,
+            "evader",
+            Rates::THESIS,
+            Coding::Thesis,
+            fresh,
+            draws(3),
+        )
+    };
     // No file: new values from the draws; nothing written.
-    let (l, origin) = init_or_load(
-        &path,
-        ID,
-        "evader",
-        Rates::THESIS,
-        Coding::Thesis,
-        false,
-        draws(3),
-    )
-    .unwrap();
+    let (l, origin) = start(false).unwrap();
     assert_eq!(origin, Origin::New);
     assert_eq!(l, Learner::new_random(Rates::THESIS, draws(3)));
     assert!(!path.exists());
     // A saved file is loaded.
     let t = trained(9);
     save(&path, &t, ID, "evader").unwrap();
-    let (l, origin) = init_or_load(
-        &path,
-        ID,
-        "evader",
-        Rates::THESIS,
-        Coding::Thesis,
-        false,
-        draws(3),
-    )
-    .unwrap();
+    let (l, origin) = start(false).unwrap();
     assert_eq!((l, origin), (t, Origin::Loaded));
     // A damaged file is an error and stays as it is...
     let mut bytes = fs::read(&path).unwrap();
     bytes[100] ^= 1;
     fs::write(&path, &bytes).unwrap();
-    let err = init_or_load(
-        &path,
-        ID,
-        "evader",
-        Rates::THESIS,
-        Coding::Thesis,
-        false,
-        draws(3),
-    )
-    .unwrap_err();
+    let err = start(false).unwrap_err();
     assert!(matches!(err, ValueFileError::ChecksumMismatch { .. }));
     assert_eq!(fs::read(&path).unwrap(), bytes);
     // ...unless the caller starts over on purpose.
-    let (l, origin) = init_or_load(
-        &path,
-        ID,
-        "evader",
-        Rates::THESIS,
-        Coding::Thesis,
-        true,
-        draws(3),
-    )
-    .unwrap();
+    let (l, origin) = start(true).unwrap();
     assert_eq!(origin, Origin::Fresh);
     assert_eq!(l, Learner::new_random(Rates::THESIS, draws(3)));
     assert_eq!(fs::read(&path).unwrap(), bytes);
