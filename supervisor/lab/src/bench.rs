@@ -36,7 +36,9 @@ use peg_game::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, r
 use peg_game::referee::{PlayerFault, Players, Proposal, Tick};
 use peg_game::result::DecisionUs;
 use peg_hosts::Transport;
-use peg_hosts::processes::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
+use peg_hosts::processes::{
+    Launch, Link, MultiProcess, ProcessError, ShmLink, StartPhases, TurnStats, UdsLink,
+};
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
 use peg_world::{Cell, Scenario, Terrain, build_terrain};
@@ -135,6 +137,10 @@ pub struct TransportBench {
     pub turn_us: P50P99,
     pub wall_s: f64,
     pub startup_ms: f64,
+    /// `startup_ms` by phase, in milliseconds (mean per game): `open`,
+    /// `spawn_world`, `spawn_agents`, `world_ready`, `attach`
+    /// (`peg_hosts::processes::StartPhases`); they add up to `startup_ms`.
+    pub startup_phases_ms: BTreeMap<String, f64>,
 }
 
 /// The raw histograms behind a [`BenchReport`] (for the pictures).
@@ -156,6 +162,8 @@ struct Gathered {
     overhead: Timing,
     wall: Duration,
     startup: Duration,
+    /// The start-up's phases, summed over the games.
+    phases: [Duration; 5],
 }
 
 /// What each transport gathered, in the order of the bench's transports.
@@ -273,6 +281,9 @@ fn play_games(
             };
             g.wall += t0.elapsed();
             g.startup += stats.started;
+            for (sum, (_, d)) in g.phases.iter_mut().zip(stats.phases.named()) {
+                *sum += d;
+            }
             g.turn.add(&stats.turn);
             g.overhead.add(&stats.overhead);
             add_decisions(&mut g.decisions, &dec);
@@ -361,6 +372,14 @@ fn report(
                         turn_us: g.turn.summary().into(),
                         wall_s: g.wall.as_secs_f64(),
                         startup_ms: g.startup.as_secs_f64() * 1e3 / opts.games as f64,
+                        startup_phases_ms: StartPhases::default()
+                            .named()
+                            .iter()
+                            .zip(g.phases)
+                            .map(|((name, _), d)| {
+                                (name.to_string(), d.as_secs_f64() * 1e3 / opts.games as f64)
+                            })
+                            .collect(),
                     },
                 )
             })

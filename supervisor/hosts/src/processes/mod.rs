@@ -409,13 +409,50 @@ pub struct TurnStats {
     /// wait for the world to build the terrain; `docs/processes.md`).
     pub attach: Vec<(AgentRole, Duration)>,
     /// Start-up, from [`MultiProcess::start`]: until the world's terrain
-    /// was checked, and until every agent's hello.
+    /// was checked, and until every agent's hello (`phases.total()`).
     pub world_ready: Duration,
     pub started: Duration,
+    /// The start-up by phase, in order; they add up to `started`.
+    pub phases: StartPhases,
     /// [`play_with`]: the game loop (learned values included), and the
     /// stop (stop messages, reaping, removing the domain).
     pub played: Duration,
     pub stopped: Duration,
+}
+
+/// Where a game's start-up goes ([`MultiProcess::start`]'s phases, in
+/// order; `peg bench --json`: `startup_phases_ms`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StartPhases {
+    /// Claiming the domain and opening the link (iceoryx2: the node, the
+    /// services, the scenario and terrain files), the control socket.
+    pub open: Duration,
+    /// Spawning the world process (iceoryx2 only).
+    pub spawn_world: Duration,
+    /// Each agent's seat and start values, and spawning its process.
+    pub spawn_agents: Duration,
+    /// Waiting for the world's terrain and checking its digest.
+    pub world_ready: Duration,
+    /// Waiting for every agent's hello (their attach).
+    pub attach: Duration,
+}
+
+impl StartPhases {
+    /// The phases by name, in order.
+    pub fn named(&self) -> [(&'static str, Duration); 5] {
+        [
+            ("open", self.open),
+            ("spawn_world", self.spawn_world),
+            ("spawn_agents", self.spawn_agents),
+            ("world_ready", self.world_ready),
+            ("attach", self.attach),
+        ]
+    }
+
+    /// The whole start-up: the phases one after the other.
+    pub fn total(&self) -> Duration {
+        self.named().iter().map(|(_, d)| *d).sum()
+    }
 }
 
 impl TurnStats {

@@ -163,24 +163,39 @@ impl<L: Link> MultiProcess<L> {
         learners: &[(AgentRole, Learner)],
     ) -> Result<MultiProcess<L>, ProcessError> {
         let t0 = Instant::now();
+        let mut lap = t0;
+        // The time since the last phase ended.
+        let mut phase = move || {
+            let now = Instant::now();
+            std::mem::replace(&mut lap, now).elapsed()
+        };
         let ours = terrain.view().digest();
         let (mut host, agents) = MultiProcess::open(scenario, terrain, launch, &ours)?;
+        let mut phases = StartPhases {
+            open: phase(),
+            ..StartPhases::default()
+        };
         // The world, and right after it the agents, which attach while
         // the world publishes.
         if L::WORLD {
             host.start_world(launch, &ours)?;
+            phases.spawn_world = phase();
         }
         let attach_deadline = Instant::now() + launch.attach_timeout;
         host.start_agents(scenario, launch, &agents, learners)?;
+        phases.spawn_agents = phase();
         if L::WORLD {
             host.world_ready(attach_deadline, launch.attach_timeout, true)?;
         }
+        phases.world_ready = phase();
         host.stats.world_ready = t0.elapsed();
         for i in 0..host.seats.len() {
             host.attach_first(i, attach_deadline, launch.attach_timeout)?;
         }
         host.set_state_supervisor("running");
-        host.stats.started = t0.elapsed();
+        phases.attach = phase();
+        host.stats.phases = phases;
+        host.stats.started = phases.total();
         tracing::debug!(
             transport = L::NAME,
             world_ms = host.stats.world_ready.as_secs_f64() * 1e3,
