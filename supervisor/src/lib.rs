@@ -4,8 +4,9 @@
 //! the little library it has of its own: the mental-map snapshots of a game
 //! (`snapshot`) and MCAP export of a replay (`mcap_export`). The game core
 //! (`peg-game`), the process hosts (`peg-hosts`) and the lab (`peg-lab`)
-//! are re-exported under their old module paths, so `peg_supervisor::referee`
-//! and the like still name them.
+//! are re-exported here by module (`peg_supervisor::referee`,
+//! `peg_supervisor::processes`, ...), so the end-to-end tests and the
+//! bench name everything through this one crate.
 //!
 //! It must not contain model logic that belongs to world or agent, nor
 //! logic of a game, a host or an experiment: those crates own it.

@@ -127,15 +127,28 @@ fn bench_both_transports_side_by_side() {
         let v = number(&b, &format!("transports.{t}.attach_ms.300"));
         assert!(v > 0.0, "transports.{t}.attach_ms.300: {b}");
         // The start-up by phase adds up to the start-up (to rounding).
-        let phases = ["open", "spawn_world", "spawn_agents", "world_ready", "attach"];
+        let phases = [
+            "open",
+            "spawn_world",
+            "spawn_agents",
+            "world_ready",
+            "attach",
+        ];
         let sum: f64 = phases
             .iter()
             .map(|p| number(&b, &format!("transports.{t}.startup_phases_ms.{p}")))
             .sum();
         let startup = number(&b, &format!("transports.{t}.startup_ms"));
-        assert!(startup > 0.0 && (sum - startup).abs() < 1e-6 * startup.max(1.0), "{t}: {b}");
+        assert!(
+            startup > 0.0 && (sum - startup).abs() < 1e-6 * startup.max(1.0),
+            "{t}: {b}"
+        );
         let world = number(&b, &format!("transports.{t}.startup_phases_ms.spawn_world"));
-        assert_eq!(world > 0.0, t == "iceoryx2", "only iceoryx2 has a world: {b}");
+        assert_eq!(
+            world > 0.0,
+            t == "iceoryx2",
+            "only iceoryx2 has a world: {b}"
+        );
     }
     assert_eq!(
         b["ipc_overhead_us"], b["transports"]["iceoryx2"]["ipc_overhead_us"],
