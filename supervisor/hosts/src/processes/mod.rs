@@ -63,7 +63,7 @@ use peg_game::referee::{PlayerFault, Players, Proposal, Rejection, Tick};
 use peg_game::result::DecisionUs;
 use peg_game::result::{EventKind, EventRecord};
 use peg_ipc::{Domain, IpcError, Waited};
-use peg_learner::{Learner, Rates};
+use peg_learner::{Coding, Learner, Rates};
 use peg_protocol::shm::{GameState, MoveMsg, SchemaError, move_kind};
 use peg_protocol::wire;
 use peg_world::scenario::AgentRole;
@@ -387,6 +387,8 @@ impl Seat {
 /// A learning agent's values: sent at the start, received at the end.
 struct LearnSeat {
     rates: Rates,
+    /// The state coding of its start values: its learned values must have it.
+    coding: Coding,
     /// The value file bytes of its start values.
     start: Vec<u8>,
     /// The bytes it sent back, then its checked learner.

@@ -162,8 +162,7 @@ impl<L: Link> MultiProcess<L> {
         launch: &Launch,
         learners: &[(AgentRole, Learner)],
     ) -> Result<MultiProcess<L>, ProcessError> {
-        let t0 = Instant::now();
-        let mut lap = t0;
+        let mut lap = Instant::now();
         // The time since the last phase ended.
         let mut phase = move || {
             let now = Instant::now();
@@ -188,13 +187,13 @@ impl<L: Link> MultiProcess<L> {
             host.world_ready(attach_deadline, launch.attach_timeout, true)?;
         }
         phases.world_ready = phase();
-        host.stats.world_ready = t0.elapsed();
         for i in 0..host.seats.len() {
             host.attach_first(i, attach_deadline, launch.attach_timeout)?;
         }
         host.set_state_supervisor("running");
         phases.attach = phase();
         host.stats.phases = phases;
+        host.stats.world_ready = phases.total() - phases.attach;
         host.stats.started = phases.total();
         tracing::debug!(
             transport = L::NAME,
@@ -289,6 +288,7 @@ impl<L: Link> MultiProcess<L> {
                 Some((rates, learner, start)) => (
                     Some(LearnSeat {
                         rates,
+                        coding: learner.coding(),
                         start,
                         received: None,
                         done: None,

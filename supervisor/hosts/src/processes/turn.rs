@@ -483,7 +483,7 @@ impl<L: Link> Host for MultiProcess<L> {
                 return Err(agent_err(role, why));
             };
             let l = self.seats[i].learn.as_mut().expect("a learning seat");
-            l.done = Some(learned(&bytes, role, &self.identity, l.rates)?);
+            l.done = Some(learned(&bytes, role, &self.identity, l.rates, l.coding)?);
         }
         Ok(())
     }
@@ -523,21 +523,19 @@ impl<L: Link> Host for MultiProcess<L> {
 }
 
 /// The learner in the value file bytes `role`'s agent sent back at the
-/// game's end, checked against `identity` and `rates`.
+/// game's end, checked against `identity`, `rates` and the state `coding`
+/// of the values it started from.
 pub(crate) fn learned(
     bytes: &[u8],
     role: AgentRole,
     identity: &str,
     rates: Rates,
+    coding: Coding,
 ) -> Result<Learner, GameError> {
     let name = role.name();
     let label = Path::new(&shm::learned_service(name)).to_path_buf();
     values::decode(bytes, &label)
-        .and_then(|f| {
-            // The agent's own learner of this game: its coding is the scenario's.
-            let coding = f.learner.coding();
-            values::check(f, &label, identity, name, rates, coding)
-        })
+        .and_then(|f| values::check(f, &label, identity, name, rates, coding))
         .map_err(|e| agent_err(role, e.to_string()))
 }
 
