@@ -446,6 +446,17 @@ impl<'t> Watch<'t> {
         Ok(w)
     }
 
+    /// Redraws at most every 30 ms (a terminal cannot show more), and
+    /// always the `last` frame of a game.
+    fn redraw_due(&mut self, last: bool) {
+        let due = self
+            .last_draw
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(30));
+        if due || last {
+            self.redraw();
+        }
+    }
+
     fn redraw(&mut self) {
         if let Some(t) = &mut self.term {
             let s = &self.state;
@@ -458,12 +469,7 @@ impl<'t> Watch<'t> {
     /// and the last one). Returns whether the user asked to stop.
     pub fn show(&mut self, c: &Committed) -> bool {
         self.state.place(c);
-        let due = self
-            .last_draw
-            .is_none_or(|t| t.elapsed() >= Duration::from_millis(30));
-        if due || c.outcome.is_some() {
-            self.redraw();
-        }
+        self.redraw_due(c.outcome.is_some());
         self.stop_requested()
     }
 
@@ -530,12 +536,7 @@ impl Observer for Watch<'_> {
                 a.p99_us = d.p99;
             }
         }
-        let due = self
-            .last_draw
-            .is_none_or(|t| t.elapsed() >= Duration::from_millis(30));
-        if due || tick.outcome.is_some() {
-            self.redraw();
-        }
+        self.redraw_due(tick.outcome.is_some());
         if self.stop_requested() {
             self.term = None;
             restore();

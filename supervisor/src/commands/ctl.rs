@@ -158,7 +158,10 @@ fn follow(w: &StateWatcher, game: &str, base: &Path, lines: bool) -> Result<Exit
             quiet = Instant::now();
             let stop = match &mut view {
                 Some(v) => v.show(&c),
-                None => print_line(&c),
+                None => {
+                    print_line(&c);
+                    false
+                }
             };
             if c.outcome.is_some() {
                 if let Some(v) = &mut view {
@@ -184,8 +187,8 @@ fn follow(w: &StateWatcher, game: &str, base: &Path, lines: bool) -> Result<Exit
     }
 }
 
-/// One state as a JSON line; `false`: printing never asks to stop.
-fn print_line(c: &Committed) -> bool {
+/// One state as a JSON line.
+fn print_line(c: &Committed) {
     let agents: Vec<_> = c
         .cells
         .iter()
@@ -197,7 +200,6 @@ fn print_line(c: &Committed) -> bool {
         "agents": agents,
     });
     println!("{line}");
-    false
 }
 
 /// Sends one request to the game and fails on an error answer.
