@@ -96,6 +96,15 @@ impl Agent {
         }))
     }
 
+    /// The learner's values of `state` for each move (`Move::index`
+    /// order), each move at its action seen from `self.frame`.
+    pub(crate) fn learned_values(&self, state: State) -> Option<[f64; ACTIONS]> {
+        let l = self.learner.as_ref()?;
+        Some(std::array::from_fn(|a| {
+            l.value(state, relative_action(a, self.frame))
+        }))
+    }
+
     /// Probe: one decision that moved by `m` from `pos` with `violations`.
     pub(crate) fn probe_move(&mut self, pos: Cell, m: Move, violations: u32, w: &Window<'_>) {
         if self.probe.is_none() {

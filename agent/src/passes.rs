@@ -302,10 +302,13 @@ impl Agent {
             (Some(r), PursuerMix::None) => (r.next, self.cfg.decision.route_bonus),
             _ => (None, 0.0),
         };
+        let eligible =
+            |c: &Cell| open(c) && (all_bad || !self.bad(*c)) && (all_unsafe || !unsafe_(c));
+        let vetoed = self.learned_veto(pos, &eligible);
         let mut best: Option<(f64, f64, Move)> = None;
         for m in Move::ALL {
             let c = pos.step(m);
-            if !open(&c) || (self.bad(c) && !all_bad) || (!all_unsafe && unsafe_(&c)) {
+            if !eligible(&c) || vetoed[m.index()] {
                 continue;
             }
             let i = maps::index_of(pos, c).expect("neighbour");
@@ -320,6 +323,32 @@ impl Agent {
             }
         }
         best.map(|(_, _, m)| m)
+    }
+
+    /// The moves pass 2 drops for their learned value (`learning.veto`,
+    /// docs/model.md Departures, "Learned veto"): an eligible move whose
+    /// value in this decision's state lies more than the margin below the
+    /// best eligible move's. None without learning or with the margin 0;
+    /// never the best move, so a candidate always remains.
+    fn learned_veto(&self, pos: Cell, eligible: &impl Fn(&Cell) -> bool) -> [bool; 8] {
+        let margin = self.cfg.learning_tuning.veto;
+        let mut vetoed = [false; 8];
+        let Some(values) = (margin > 0.0)
+            .then(|| self.here.and_then(|h| self.learned_values(h)))
+            .flatten()
+        else {
+            return vetoed;
+        };
+        let best = Move::ALL
+            .iter()
+            .filter(|m| eligible(&pos.step(**m)))
+            .map(|m| values[m.index()])
+            .fold(f64::NEG_INFINITY, f64::max);
+        for m in Move::ALL {
+            vetoed[m.index()] =
+                values[m.index()] < best - margin && self.violations(pos.step(m)) > 0;
+        }
+        vetoed
     }
 
     /// One pass (`SPEC §6.4`) towards `target`: the metarule's systems

@@ -99,6 +99,8 @@ struct Case {
     learn: bool,
     /// The learner's state coding (`learning.state`).
     coding: StateCoding,
+    /// Whether pass 2 applies the learned veto (`learning.veto` 0.1).
+    veto: bool,
     seed: u64,
     policy: Policy,
 }
@@ -164,7 +166,10 @@ fn case() -> impl Strategy<Value = Case> {
             any::<u64>(),
         ),
         prop::sample::select(Policy::ALL.to_vec()),
-        prop_oneof![Just(StateCoding::Thesis), Just(StateCoding::Radii)],
+        (
+            prop_oneof![Just(StateCoding::Thesis), Just(StateCoding::Radii)],
+            any::<bool>(),
+        ),
     )
         .prop_map(
             |(
@@ -175,7 +180,7 @@ fn case() -> impl Strategy<Value = Case> {
                 (armour, camouflage),
                 (inputs, wetting, loop_limit, learn, seed),
                 policy,
-                coding,
+                (coding, veto),
             )| {
                 let cell = |i: usize| Cell::new((i % w as usize) as i32, (i / w as usize) as i32);
                 let mut open: Vec<usize> = (0..regions.len())
@@ -223,6 +228,7 @@ fn case() -> impl Strategy<Value = Case> {
                     loop_limit,
                     learn,
                     coding,
+                    veto,
                     seed,
                     policy,
                 }
@@ -280,6 +286,7 @@ fn agent(c: &Case) -> Player {
     };
     s.fis.inputs = c.inputs;
     s.learning.state = c.coding;
+    s.learning.veto = if c.veto { 0.1 } else { 0.0 };
     s.decision = DecisionSettings {
         wetting: c.wetting,
         loop_limit: c.loop_limit,
@@ -387,7 +394,7 @@ fn decisions_are_legal_and_never_panic() {
         walk(&c).map_err(|e| {
             TestCaseError::fail(format!(
                 "{e}\nrole {:?} start {} destination {} opp {:?} armour {:?} camouflage {:?} \
-                 inputs {:?} wetting {} loop_limit {} learn {} ({:?}) seed {} policy {}",
+                 inputs {:?} wetting {} loop_limit {} learn {} ({:?}, veto {}) seed {} policy {}",
                 c.role,
                 c.start,
                 c.destination,
@@ -399,6 +406,7 @@ fn decisions_are_legal_and_never_panic() {
                 c.loop_limit,
                 c.learn,
                 c.coding,
+                c.veto,
                 c.seed,
                 c.policy
             ))
@@ -449,6 +457,7 @@ fn a_walled_in_agent_answers_without_a_move() {
             loop_limit: 12,
             learn: false,
             coding: StateCoding::Thesis,
+            veto: false,
             seed: 1,
             policy,
         };

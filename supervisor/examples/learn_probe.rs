@@ -8,7 +8,7 @@
 //!     sim5 1001 1100 3 learning.state=radii learning.map_weight=0.3
 //! ```
 //! Arguments: preset, first seed, last seed, runs, then `key=value`
-//! settings of `[learning]` (`state`, `violation_weight`, `map_weight`).
+//! settings of `[learning]` (`state`, `violation_weight`, `map_weight`, `veto`).
 
 use anyhow::{Context, Result, bail};
 use peg_agent::learning::Probe;
@@ -76,6 +76,7 @@ fn main() -> Result<()> {
             }
             "learning.violation_weight" => s.learning.violation_weight = v.parse()?,
             "learning.map_weight" => s.learning.map_weight = v.parse()?,
+            "learning.veto" => s.learning.veto = v.parse()?,
             _ => bail!("unknown key {k}"),
         }
     }

@@ -190,3 +190,66 @@ fn bad_value_files_are_refused_and_kept() {
     assert_eq!(std::fs::read(&file).unwrap().len(), good.len());
     let _ = stdout(&o);
 }
+
+/// The learned veto with the `radii` coding and violation weight 3
+/// (docs/model.md Departures, "Learned veto"): the rover's own
+/// violations over seeds 1001-1003 fall to at most half from run 1 to
+/// run 3, and the games are the same when the learner lives in the agent
+/// process (`peg run --values`, the default layout).
+#[test]
+fn learned_veto_halves_violations_and_equals_runs_in_agent_processes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("veto.toml"),
+        "base = \"sim5\"\n[learning]\nstate = \"radii\"\nveto = 0.1\nviolation_weight = 3.0\n",
+    )
+    .unwrap();
+    let mut per_run = [0u64; 3];
+    for seed in ["1001", "1002", "1003"] {
+        let learned = json(&peg(
+            &[
+                "learn",
+                "veto.toml",
+                "--seed",
+                seed,
+                "--runs",
+                "3",
+                "--json",
+            ],
+            d,
+        ));
+        for (i, run) in learned["runs"].as_array().unwrap().iter().enumerate() {
+            per_run[i] += run["agents"]["rover"]["violations"].as_u64().unwrap();
+        }
+    }
+    assert!(
+        per_run[0] > 0 && 2 * per_run[2] <= per_run[0],
+        "own violations per run: {per_run:?}"
+    );
+    let learned = json(&peg(&["learn", "veto.toml", "--runs", "2", "--json"], d));
+    let hashes: Vec<String> = (0..2)
+        .map(|_| {
+            hash(&json(&peg(
+                &["run", "veto.toml", "--values", "v", "--json"],
+                d,
+            )))
+        })
+        .collect();
+    let learned_hashes: Vec<String> = learned["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(hash)
+        .collect();
+    assert_eq!(learned_hashes, hashes, "run by run, across processes");
+    let plain = json(&peg(
+        &["learn", "--preset", "sim5", "--runs", "2", "--json"],
+        d,
+    ));
+    assert_ne!(
+        hash(&plain["runs"][1]),
+        hashes[1],
+        "the veto changes the game"
+    );
+}

@@ -157,6 +157,17 @@ pub struct LearningSettings {
     /// the value files' scenario identities that predate it stay the same.
     #[serde(skip_serializing_if = "StateCoding::is_thesis")]
     pub state: StateCoding,
+    /// Pass 2 drops a move whose learned value for this state lies more
+    /// than this below the best open move's (`docs/model.md` Departures,
+    /// "Learned veto"); 0 (the thesis: the learning map only) turns it
+    /// off. Left out of the resolved TOML at 0, as `state` is.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub veto: f64,
+}
+
+/// Whether a setting is 0 (its default), for `skip_serializing_if`.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// The learner's state coding (`learning.state`, `docs/learning.md`).
@@ -188,6 +199,7 @@ impl Default for LearningSettings {
             violation_weight: 1.0,
             map_weight: 0.2,
             state: StateCoding::Thesis,
+            veto: 0.0,
         }
     }
 }

@@ -169,6 +169,7 @@ impl Scenario {
             ("learning.beta", l.beta, 1.0),
             ("learning.violation_weight", l.violation_weight, 100.0),
             ("learning.map_weight", l.map_weight, 10.0),
+            ("learning.veto", l.veto, 100.0),
             (
                 "decision.clutter_threshold",
                 f64::from(d.clutter_threshold),

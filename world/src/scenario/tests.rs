@@ -104,6 +104,10 @@ fn ranges_are_checked_with_field_names() {
             "`decision.high_delay`: 10.5 is out of range, expected 0..=10",
         ),
         (
+            "[learning]\nveto = -0.1\n",
+            "`learning.veto`: -0.1 is out of range, expected 0..=100",
+        ),
+        (
             "[terrain.generator]\nclear_radius = 51\n",
             "`terrain.generator.clear_radius`: 51 is out of range, expected 0..=50",
         ),
