@@ -43,6 +43,9 @@ pub enum StepKind {
     Unwet,
     /// A step along the path the `dstar` policy planned (`docs/policies.md`).
     Planned,
+    /// A move chosen outside peg's agents and handed to the referee as it
+    /// is: a policy written in Python (`docs/python.md`).
+    External,
 }
 
 impl StepKind {
@@ -54,6 +57,7 @@ impl StepKind {
             StepKind::Backtrack => "backtrack",
             StepKind::Unwet => "unwet",
             StepKind::Planned => "planned",
+            StepKind::External => "external",
         }
     }
 }

@@ -343,7 +343,7 @@ fn walk(c: &Case) -> Result<(), String> {
             StepKind::Fuzzy => 1,
             StepKind::Backtrack => 2,
             StepKind::Unwet => 3,
-            StepKind::Planned => 4,
+            StepKind::Planned | StepKind::External => 4,
         };
         KINDS[k].fetch_add(1, Relaxed);
         MOST_ALLOCS.fetch_max(allocs, Relaxed);

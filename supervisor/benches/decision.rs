@@ -165,12 +165,13 @@ fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds")
 }
 
-const KINDS: [StepKind; 5] = [
+const KINDS: [StepKind; 6] = [
     StepKind::Greedy,
     StepKind::Fuzzy,
     StepKind::Backtrack,
     StepKind::Unwet,
     StepKind::Planned,
+    StepKind::External,
 ];
 
 fn print_row(name: &str, h: &Histogram<u64>) {

@@ -279,6 +279,8 @@ pub mod step_kind {
     pub const UNWET: u8 = 3;
     /// A step along a planned path (`peg-agent --policy dstar`).
     pub const PLANNED: u8 = 4;
+    /// A move chosen outside peg's agents (a Python policy).
+    pub const EXTERNAL: u8 = 5;
 }
 
 /// [`MoveMsg::delta_flags`] bits: which optional parts of the state delta are set.

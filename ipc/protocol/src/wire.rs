@@ -99,6 +99,7 @@ fn step_code(k: StepKind) -> u8 {
         StepKind::Backtrack => step_kind::BACKTRACK,
         StepKind::Unwet => step_kind::UNWET,
         StepKind::Planned => step_kind::PLANNED,
+        StepKind::External => step_kind::EXTERNAL,
     }
 }
 
@@ -256,6 +257,7 @@ pub fn answer(m: &MoveMsg) -> Result<Answer, SchemaError> {
         step_kind::BACKTRACK => StepKind::Backtrack,
         step_kind::UNWET => StepKind::Unwet,
         step_kind::PLANNED => StepKind::Planned,
+        step_kind::EXTERNAL => StepKind::External,
         v => {
             return Err(SchemaError::Field {
                 field: "step_kind",
@@ -351,6 +353,7 @@ mod tests {
             StepKind::Backtrack,
             StepKind::Unwet,
             StepKind::Planned,
+            StepKind::External,
         ] {
             let mut m = m;
             m.step_kind = step_code(k);

@@ -354,6 +354,9 @@ pub struct Referee<'t> {
     hasher: Sha256,
     outcome: Option<Outcome>,
     capture: Option<Capture>,
+    /// The next tick's observe phase, when [`Referee::prepare`] ran it
+    /// ahead of [`Referee::step`].
+    prepared: Option<Round>,
 }
 
 impl<'t> Referee<'t> {
@@ -438,6 +441,7 @@ impl<'t> Referee<'t> {
             hasher,
             outcome: None,
             capture: None,
+            prepared: None,
         };
         // The start positions are state 0 of the trajectory.
         r.hash_state();
@@ -524,7 +528,10 @@ impl<'t> Referee<'t> {
         if let Some(o) = self.outcome {
             return Err(RefereeError::Over(o.name()));
         }
-        let mut round = self.observe();
+        let mut round = match self.prepared.take() {
+            Some(r) => r,
+            None => self.observe(),
+        };
         // Every observation is built before any agent answers.
         let answers = Referee::collect(players, &round)?;
         let stuck = self.apply(answers, &mut round.parts);
@@ -537,6 +544,39 @@ impl<'t> Referee<'t> {
             agents: round.parts,
             outcome,
         })
+    }
+
+    /// Runs the next tick's observe phase now and returns its observations
+    /// (the deciding agents, in role order): what [`Referee::step`] will
+    /// ask the players, for a host that must show an observation before it
+    /// has the answer (an agent driven from Python). Calling it again
+    /// before the step returns the same observations; the step then uses
+    /// them, so the game is the one without this call. Empty when the
+    /// game is over or every agent pauses this tick.
+    pub fn prepare(&mut self) -> &[(AgentRole, Observation)] {
+        if self.outcome.is_some() {
+            return &[];
+        }
+        if self.prepared.is_none() {
+            self.prepared = Some(self.observe());
+        }
+        &self.prepared.as_ref().expect("prepared above").asks
+    }
+
+    /// The observations [`Referee::prepare`] made for the coming tick
+    /// (empty when it has not run since the last step).
+    pub fn pending(&self) -> &[(AgentRole, Observation)] {
+        self.prepared.as_ref().map_or(&[], |r| &r.asks)
+    }
+
+    /// Ticks `role` still pauses before it decides again (`SPEC §6.6`
+    /// pace); `None` when it does not play.
+    pub fn pause_left(&self, role: AgentRole) -> Option<u32> {
+        self.seats
+            .iter()
+            .flatten()
+            .find(|s| s.tally.role == role)
+            .map(|s| s.pause)
     }
 
     /// The observe phase: a pausing seat pays one tick of its pace; every
@@ -736,6 +776,7 @@ impl<'t> Referee<'t> {
 type Answers = [Option<Result<Proposal, PlayerFault>>; MAX_AGENTS];
 
 /// One tick's observe phase, for the phases after it.
+#[derive(Debug, Clone)]
 struct Round {
     /// Each seat's part of the tick; the apply phase fills in the actions
     /// of the seats that decide.

@@ -315,6 +315,8 @@ pub enum KindRecord {
     Unwet,
     /// A step along a planned path (`--policy dstar`).
     Planned,
+    /// A move chosen outside peg's agents (a Python policy, docs/python.md).
+    External,
     /// No decision: paying the ticks of the last move (`SPEC §6.6`).
     Pause,
     /// No decision: the player missed its deadline.
@@ -331,6 +333,7 @@ impl From<StepKind> for KindRecord {
             StepKind::Backtrack => KindRecord::Backtrack,
             StepKind::Unwet => KindRecord::Unwet,
             StepKind::Planned => KindRecord::Planned,
+            StepKind::External => KindRecord::External,
         }
     }
 }

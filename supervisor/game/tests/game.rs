@@ -84,3 +84,65 @@ fn replay_records_read_back_and_match_the_result() {
     assert_eq!(path.len() as u32, rover.path_length + 1);
     assert_eq!(path.last(), ticks.last().unwrap().positions.rover.as_ref());
 }
+
+/// `Referee::prepare` shows the coming tick's observations ahead of the
+/// step (the Python envs' observation) and changes nothing: the game with
+/// it, called once or twice a tick, is the game without it, and the
+/// observations it shows are the ones the players are asked with.
+#[test]
+fn prepared_observations_are_the_ones_asked_and_change_no_game() {
+    use peg_agent::Observation;
+    use peg_game::referee::{PlayerFault, Players, Proposal, Referee};
+    use peg_world::build_terrain;
+
+    struct Checked<'a, 't> {
+        host: &'a mut InProcess<'t>,
+        expected: Vec<(AgentRole, Observation)>,
+    }
+    impl Players for Checked<'_, '_> {
+        fn decide(&mut self, role: AgentRole, obs: &Observation) -> Result<Proposal, PlayerFault> {
+            assert!(
+                self.expected.contains(&(role, *obs)),
+                "asked with another observation"
+            );
+            self.host.decide(role, obs)
+        }
+    }
+
+    let s = Scenario {
+        max_ticks: 300,
+        ..Scenario::default()
+    };
+    let terrain = build_terrain(&s, "test").unwrap();
+    let plain = play(&s, &terrain, "test", &GameOptions::default(), &mut ()).unwrap();
+    let view = terrain.view();
+    let mut referee = Referee::new(&s, view).unwrap();
+    let mut host = InProcess::new(&s, view, "test").unwrap();
+    let mut pausing_ticks = 0;
+    while referee.outcome().is_none() {
+        let expected = referee.prepare().to_vec();
+        assert_eq!(
+            referee.prepare(),
+            &expected[..],
+            "prepare twice shows the same"
+        );
+        assert_eq!(referee.pending(), &expected[..]);
+        pausing_ticks += u32::from(expected.len() < 2);
+        referee
+            .step(&mut Checked {
+                host: &mut host,
+                expected,
+            })
+            .unwrap();
+        assert!(
+            referee.pending().is_empty(),
+            "the step used the prepared round"
+        );
+    }
+    assert!(pausing_ticks > 0, "some tick had a pausing agent");
+    assert_eq!(referee.trajectory_hash(), plain.result.trajectory_hash);
+    assert!(
+        referee.prepare().is_empty(),
+        "nothing to prepare after the end"
+    );
+}

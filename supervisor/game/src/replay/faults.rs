@@ -83,6 +83,7 @@ fn step_kind(k: KindRecord) -> Option<StepKind> {
         KindRecord::Backtrack => StepKind::Backtrack,
         KindRecord::Unwet => StepKind::Unwet,
         KindRecord::Planned => StepKind::Planned,
+        KindRecord::External => StepKind::External,
         KindRecord::Pause | KindRecord::Missed | KindRecord::Refused => return None,
     })
 }
