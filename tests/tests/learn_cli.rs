@@ -62,6 +62,24 @@ fn learn_equals_runs_that_load_the_saved_values() {
     );
 }
 
+/// `peg learn FILE --runs 2` against two `peg run FILE --values v` in the
+/// default layout, where the learner lives in the agent process: the same
+/// games run by run. Returns their hashes.
+fn learned_equals_agent_processes(d: &Path, file: &str) -> Vec<String> {
+    let learned = json(&peg(&["learn", file, "--runs", "2", "--json"], d));
+    let learned_hashes: Vec<String> = learned["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(hash)
+        .collect();
+    let hashes: Vec<String> = (0..2)
+        .map(|_| hash(&json(&peg(&["run", file, "--values", "v", "--json"], d))))
+        .collect();
+    assert_eq!(learned_hashes, hashes, "run by run, across processes");
+    hashes
+}
+
 #[test]
 fn radii_learning_equals_runs_in_agent_processes_that_load_the_saved_values() {
     let dir = tempfile::tempdir().unwrap();
@@ -71,23 +89,7 @@ fn radii_learning_equals_runs_in_agent_processes_that_load_the_saved_values() {
         "base = \"sim5\"\n[learning]\nstate = \"radii\"\n",
     )
     .unwrap();
-    let learned = json(&peg(&["learn", "radii.toml", "--runs", "2", "--json"], d));
-    let learned_hashes: Vec<String> = learned["runs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(hash)
-        .collect();
-    // The default layout: the learner lives in the agent process.
-    let hashes: Vec<String> = (0..2)
-        .map(|_| {
-            hash(&json(&peg(
-                &["run", "radii.toml", "--values", "v", "--json"],
-                d,
-            )))
-        })
-        .collect();
-    assert_eq!(learned_hashes, hashes, "run by run, across processes");
+    let hashes = learned_equals_agent_processes(d, "radii.toml");
     assert_ne!(hashes[0], hashes[1], "the learner changed the second game");
     let thesis = json(&peg(
         &["learn", "--preset", "sim5", "--runs", "1", "--json"],
@@ -227,22 +229,7 @@ fn learned_veto_halves_violations_and_equals_runs_in_agent_processes() {
         per_run[0] > 0 && 2 * per_run[2] <= per_run[0],
         "own violations per run: {per_run:?}"
     );
-    let learned = json(&peg(&["learn", "veto.toml", "--runs", "2", "--json"], d));
-    let hashes: Vec<String> = (0..2)
-        .map(|_| {
-            hash(&json(&peg(
-                &["run", "veto.toml", "--values", "v", "--json"],
-                d,
-            )))
-        })
-        .collect();
-    let learned_hashes: Vec<String> = learned["runs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(hash)
-        .collect();
-    assert_eq!(learned_hashes, hashes, "run by run, across processes");
+    let hashes = learned_equals_agent_processes(d, "veto.toml");
     let plain = json(&peg(
         &["learn", "--preset", "sim5", "--runs", "2", "--json"],
         d,
