@@ -26,12 +26,10 @@ import time
 
 import numpy as np
 
+from .env import MOVES, STAY, WINDOW, make_observation
+
 PROTOCOL = 3
-WINDOW = 15
-RADIUS = 7
-STAY = 8
-#: (dx, dy) of actions 0..7, `Move::ALL` order.
-MOVES = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
+RADIUS = WINDOW // 2
 BASE_DIR = "/dev/shm"
 TERRAIN_ALIGN = 8
 # Event ids.
@@ -205,30 +203,16 @@ class Terrain:
 
 def observation(t: Terrain, m: ObsMsg) -> dict:
     """The observation dict of `peg.parallel_env` from an `ObsMsg`."""
-    heights, regions, obstacles = t.window(m.x, m.y)
-    kind = {INTEL_NONE: 0, INTEL_SENSED: 1, INTEL_OCTANT: 2}.get(m.intel, 0)
-    offset = np.zeros(2, dtype=np.int32)
-    octant, age = 8, 0
-    if kind == 1:
-        offset[:] = (m.opp_x - m.x, m.opp_y - m.y)
-    elif kind == 2:
-        octant, age = int(m.octant), int(m.age)
-    has_dest = m.has_destination != 0
-    return {
-        "heights": heights,
-        "regions": regions,
-        "obstacles": obstacles,
-        "destination": np.array(
-            (m.dest_x - m.x, m.dest_y - m.y) if has_dest else (0, 0), dtype=np.int32
-        ),
-        "has_destination": int(has_dest),
-        "opponent_kind": kind,
-        "opponent_offset": offset,
-        "octant": octant,
-        "octant_age": np.array([age], dtype=np.int32),
-        "pausing": 0,
-        "tick": int(m.tick),
-    }
+    if m.intel == INTEL_SENSED:
+        opponent = ("sensed", m.opp_x - m.x, m.opp_y - m.y)
+    elif m.intel == INTEL_OCTANT:
+        opponent = ("octant", int(m.octant), int(m.age))
+    else:
+        opponent = ("none",)
+    destination = (m.dest_x - m.x, m.dest_y - m.y) if m.has_destination else None
+    obs = make_observation(*t.window(m.x, m.y), destination, opponent, False)
+    obs["tick"] = int(m.tick)
+    return obs
 
 
 def answer(m: ObsMsg, action, decision_ns: int) -> MoveMsg:

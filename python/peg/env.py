@@ -48,29 +48,44 @@ def observation_space(width: int, height: int, max_ticks: int) -> spaces.Dict:
     )
 
 
-def to_observation(raw: Dict[str, Any]) -> Dict[str, Any]:
-    """The native observation dict as numpy arrays of the space above."""
-    side = (WINDOW, WINDOW)
-    kind, *rest = raw["opponent"]
+def make_observation(heights, regions, obstacles, destination, opponent, pausing) -> Dict[str, Any]:
+    """An observation of the space above from its parts: the three 15 x 15
+    arrays, the destination offset (or None), the opponent as the native
+    module gives it (`("none",)`, `("sensed", dx, dy)`, `("octant",
+    octant, age)`) and whether the agent pauses. The envs and the agent
+    process (`peg.agent`) both build theirs here."""
+    kind, *rest = opponent
     offset = np.zeros(2, dtype=np.int32)
     octant, age = _NO_OCTANT, 0
     if kind == "sensed":
         offset[:] = rest
     elif kind == "octant":
         octant, age = rest
-    dest = raw["destination"]
     return {
-        "heights": np.frombuffer(raw["heights"], dtype="<f4").reshape(side).astype(np.float32),
-        "regions": np.frombuffer(raw["regions"], dtype=np.uint8).reshape(side).copy(),
-        "obstacles": np.frombuffer(raw["obstacles"], dtype=np.uint8).reshape(side).copy(),
-        "destination": np.array(dest if dest is not None else (0, 0), dtype=np.int32),
-        "has_destination": int(dest is not None),
+        "heights": heights,
+        "regions": regions,
+        "obstacles": obstacles,
+        "destination": np.array(destination if destination is not None else (0, 0), dtype=np.int32),
+        "has_destination": int(destination is not None),
         "opponent_kind": _OPPONENT_KIND[kind],
         "opponent_offset": offset,
         "octant": int(octant),
         "octant_age": np.array([age], dtype=np.int32),
-        "pausing": int(raw["pausing"]),
+        "pausing": int(pausing),
     }
+
+
+def to_observation(raw: Dict[str, Any]) -> Dict[str, Any]:
+    """The native observation dict as numpy arrays of the space above."""
+    side = (WINDOW, WINDOW)
+    return make_observation(
+        np.frombuffer(raw["heights"], dtype="<f4").reshape(side).astype(np.float32),
+        np.frombuffer(raw["regions"], dtype=np.uint8).reshape(side).copy(),
+        np.frombuffer(raw["obstacles"], dtype=np.uint8).reshape(side).copy(),
+        raw["destination"],
+        raw["opponent"],
+        raw["pausing"],
+    )
 
 
 def _terminal_reward(role: str, outcome: Optional[str]) -> float:
@@ -146,7 +161,6 @@ class PegParallelEnv(ParallelEnv):
             policies=opponents,
         )
         self._seed = seed
-        self._first_seed = seed
         self._game.reset(seed)
         width, height = self._game.size()
         self._max_ticks = int(max_ticks) if max_ticks is not None else 10_000

@@ -447,27 +447,15 @@ impl Game {
         self.session.as_ref().ok_or_else(not_started)
     }
 
-    /// The next tick's observations, kept for the Python seats.
+    /// The next tick's observations, kept for the Python seats (a seat
+    /// that pauses keeps its last one).
     fn prepare(&mut self) -> PyResult<()> {
-        let python = self.python.clone();
+        let python = &self.python;
         let session = self.session.as_mut().ok_or_else(not_started)?;
         session.with_dependent_mut(|_, l| {
-            let asks: Vec<(AgentRole, Observation)> = l.referee.prepare().to_vec();
-            for role in python {
-                match asks.iter().find(|(r, _)| *r == role) {
-                    Some((_, o)) => l.last[role_index(role)] = Some(*o),
-                    None if l.last[role_index(role)].is_none() => {
-                        // Pausing at the start cannot happen; a seat
-                        // that is over keeps its last observation.
-                        let position = l.referee.position(role).unwrap_or(Cell::new(0, 0));
-                        l.last[role_index(role)] = Some(Observation {
-                            tick: l.referee.tick(),
-                            position,
-                            destination: None,
-                            opponent: Intel::None,
-                        });
-                    }
-                    None => {}
+            for (role, o) in l.referee.prepare() {
+                if python.contains(role) {
+                    l.last[role_index(*role)] = Some(*o);
                 }
             }
         });

@@ -569,16 +569,6 @@ impl<'t> Referee<'t> {
         self.prepared.as_ref().map_or(&[], |r| &r.asks)
     }
 
-    /// Ticks `role` still pauses before it decides again (`SPEC §6.6`
-    /// pace); `None` when it does not play.
-    pub fn pause_left(&self, role: AgentRole) -> Option<u32> {
-        self.seats
-            .iter()
-            .flatten()
-            .find(|s| s.tally.role == role)
-            .map(|s| s.pause)
-    }
-
     /// The observe phase: a pausing seat pays one tick of its pace; every
     /// other seat gets an observation of the committed state (the same
     /// state for all) and counts a decision.
