@@ -450,24 +450,30 @@ fn chart(sweep: &Sweep, s: &Summary, rows: usize) -> image::RgbImage {
     if pursuit {
         rates.insert(0, ("outcome=captured", "capture rate"));
     }
+    // One row per group: its mean (or rate) and 95 % interval, NaN where absent.
+    type Estimate = (Option<f64>, Option<[f64; 2]>);
+    let group_rows = |value: &dyn Fn(&sweep::GroupSummary) -> Estimate| {
+        s.groups
+            .iter()
+            .map(|g| {
+                let (mean, ci) = value(g);
+                IntervalRow {
+                    label: label(g),
+                    mean: mean.unwrap_or(f64::NAN),
+                    lo: ci.map_or(f64::NAN, |c| c[0]),
+                    hi: ci.map_or(f64::NAN, |c| c[1]),
+                }
+            })
+            .collect()
+    };
     for (col, title) in rates {
         panels.push(IntervalPanel {
             title: title.into(),
             range: Some((0.0, 1.0)),
-            rows: s
-                .groups
-                .iter()
-                .map(|g| {
-                    let r = g.rate(col);
-                    let ci = r.and_then(|r| r.ci95);
-                    IntervalRow {
-                        label: label(g),
-                        mean: r.and_then(|r| r.rate).unwrap_or(f64::NAN),
-                        lo: ci.map_or(f64::NAN, |c| c[0]),
-                        hi: ci.map_or(f64::NAN, |c| c[1]),
-                    }
-                })
-                .collect(),
+            rows: group_rows(&|g| {
+                let r = g.rate(col);
+                (r.and_then(|r| r.rate), r.and_then(|r| r.ci95))
+            }),
         });
     }
     let mut stats = vec![("ticks".to_string(), "ticks".to_string())];
@@ -485,20 +491,10 @@ fn chart(sweep: &Sweep, s: &Summary, rows: usize) -> image::RgbImage {
         panels.push(IntervalPanel {
             title,
             range: None,
-            rows: s
-                .groups
-                .iter()
-                .map(|g| {
-                    let st = g.stat(&col);
-                    let ci = st.and_then(|s| s.ci95);
-                    IntervalRow {
-                        label: label(g),
-                        mean: st.and_then(|s| s.mean).unwrap_or(f64::NAN),
-                        lo: ci.map_or(f64::NAN, |c| c[0]),
-                        hi: ci.map_or(f64::NAN, |c| c[1]),
-                    }
-                })
-                .collect(),
+            rows: group_rows(&|g| {
+                let st = g.stat(&col);
+                (st.and_then(|s| s.mean), st.and_then(|s| s.ci95))
+            }),
         });
     }
     let by = if s.by.is_empty() {
