@@ -326,10 +326,10 @@ impl Agent {
     }
 
     /// The moves pass 2 drops for their learned value (`learning.veto`,
-    /// docs/model.md Departures, "Learned veto"): an eligible move whose
-    /// value in this decision's state lies more than the margin below the
-    /// best eligible move's. None without learning or with the margin 0;
-    /// never the best move, so a candidate always remains.
+    /// docs/model.md Departures, "Learned veto"): a move into a radius of
+    /// this decision's own pass whose value in its state lies more than the
+    /// margin below the best eligible move's. None without learning or with
+    /// the margin 0; never the best move, so a candidate always remains.
     fn learned_veto(&self, pos: Cell, eligible: &impl Fn(&Cell) -> bool) -> [bool; 8] {
         let margin = self.cfg.learning_tuning.veto;
         let mut vetoed = [false; 8];
