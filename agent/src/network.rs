@@ -62,6 +62,7 @@ pub enum NetworkError {
 }
 
 /// The five compiled systems, `fis[0]` = FIS1.
+#[derive(Clone)]
 pub struct Network {
     fis: [Evaluator; 5],
 }

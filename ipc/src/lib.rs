@@ -254,6 +254,35 @@ impl Domain {
         out
     }
 
+    /// The shared memory the domain holds now: its files' lengths (what
+    /// is mapped) and the memory they occupy (allocated blocks; tmpfs
+    /// pages are allocated when first written), in bytes.
+    pub fn shm_bytes(&self) -> ShmBytes {
+        use std::os::unix::fs::MetadataExt;
+        let mut out = ShmBytes::default();
+        let mut count = |m: std::fs::Metadata| {
+            out.files += 1;
+            out.mapped += m.len();
+            out.resident += m.blocks() * 512;
+        };
+        for f in shm_files(&self.shm_prefix()) {
+            if let Ok(m) = std::fs::metadata(f) {
+                count(m);
+            }
+        }
+        let mut dirs = vec![self.root.clone()];
+        while let Some(d) = dirs.pop() {
+            for e in std::fs::read_dir(d).into_iter().flatten().flatten() {
+                match e.metadata() {
+                    Ok(m) if m.is_dir() => dirs.push(e.path()),
+                    Ok(m) => count(m),
+                    Err(_) => {}
+                }
+            }
+        }
+        out
+    }
+
     /// Removes every file of the domain. Only for a domain nobody uses any
     /// more (all nodes gone or dead): iceoryx2's files of a live node must
     /// not be deleted behind its back.
@@ -331,6 +360,14 @@ impl Drop for OwnerLock {
 fn try_lock(file: &File) -> bool {
     // SAFETY: flock on a file descriptor we own; no memory is involved.
     unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
+}
+
+/// What [`Domain::shm_bytes`] counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ShmBytes {
+    pub files: u64,
+    pub mapped: u64,
+    pub resident: u64,
 }
 
 fn shm_files(prefix: &str) -> Vec<PathBuf> {

@@ -28,15 +28,14 @@ import numpy as np
 
 from .env import MOVES, STAY, WINDOW, make_observation
 
-PROTOCOL = 3
+PROTOCOL = 4
 RADIUS = WINDOW // 2
 BASE_DIR = "/dev/shm"
-TERRAIN_ALIGN = 8
 # Event ids.
 WORLD_ATTACH = 1
 SUPERVISOR_AGENT = 2
 # ObsMsg kinds, MoveMsg kinds.
-OBS_DECIDE, OBS_STOP, OBS_FINISH = 1, 2, 3
+OBS_DECIDE, OBS_STOP, OBS_FINISH, OBS_NEXT = 1, 2, 3, 4
 MOVE_HELLO, MOVE_MOVE = 1, 2
 INTEL_NONE, INTEL_SENSED, INTEL_OCTANT = 0, 1, 2
 STEP_EXTERNAL = 5
@@ -254,23 +253,29 @@ def main(argv=None) -> int:
 
     terrain_svc = (
         node.service_builder(d.service("terrain"))
-        .publish_subscribe(iox.Slice[ctypes.c_uint8])
+        # Words, as peg-world publishes them (ipc/protocol/src/shm.rs,
+        # `TerrainWord`): the bytes are read through them below.
+        .publish_subscribe(iox.Slice[ctypes.c_uint64])
         .user_header(TerrainHeader)
-        .payload_alignment(iox.Alignment.new(TERRAIN_ALIGN))
         .open()
     )
     terrain_sub = terrain_svc.subscriber_builder().create()
     terrain_ready = node.service_builder(d.service("terrain")).event().open_or_create().listener_builder().create()
     world = node.service_builder(d.service("world")).event().open_or_create().notifier_builder().create()
-    sample = None
-    while sample is None:
-        world.notify_with_custom_event_id(iox.EventId.new(WORLD_ATTACH))
-        terrain_ready.timed_wait(iox.Duration.from_millis(100))
-        sample = terrain_sub.receive()
-        if sample is None and time.monotonic() > deadline:
-            print(f"peg.agent: no terrain from the world of game `{args.game}`", file=sys.stderr)
-            return 2
-    terrain = Terrain(sample)
+    def take_terrain(deadline):
+        sample = None
+        while sample is None:
+            world.notify_with_custom_event_id(iox.EventId.new(WORLD_ATTACH))
+            terrain_ready.timed_wait(iox.Duration.from_millis(100))
+            sample = terrain_sub.receive()
+            if sample is None and time.monotonic() > deadline:
+                print(f"peg.agent: no terrain from the world of game `{args.game}`", file=sys.stderr)
+                return None
+        return Terrain(sample)
+
+    terrain = take_terrain(deadline)
+    if terrain is None:
+        return 2
     role = args.role
     obs_svc = (
         node.service_builder(d.service(f"obs/{role}")).publish_subscribe(ObsMsg).open()
@@ -309,6 +314,19 @@ def main(argv=None) -> int:
         if latest.kind == OBS_FINISH:
             # The game is over; a learning agent would send its values
             # back now (Python agents do not learn): wait for the STOP.
+            continue
+        if latest.kind == OBS_NEXT:
+            # A next game on this process (docs/processes.md, "Processes
+            # that stay"): the world's new terrain when it changed, then
+            # the hello again. The policy sees the same observations.
+            t0 = time.perf_counter_ns()
+            if latest.x != 0:
+                terrain = None  # the old sample is released first
+                terrain = take_terrain(time.monotonic() + args.attach_timeout_ms / 1000)
+                if terrain is None:
+                    return 2
+            hello.decision_ns = time.perf_counter_ns() - t0
+            say(hello)
             continue
         t0 = time.perf_counter_ns()
         action = policy(observation(terrain, latest))

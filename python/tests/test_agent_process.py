@@ -134,3 +134,29 @@ def test_a_late_python_agent_misses_its_deadline_and_the_game_goes_on(tmp_path):
     assert result["agents"]["evader"]["missed_deadlines"] >= 1, result["agents"]["evader"]
     assert result["outcome"] in ("timeout", "captured")
     assert shm_of(game) == []
+
+
+def test_a_python_agent_on_kept_processes_plays_each_game_of_a_sweep(tmp_path):
+    # Two games of the same trajectory in a row (max_ticks only bounds a
+    # game that ends earlier) on one set of processes: the Python agent
+    # answers the NEXT between them and replays the evader again.
+    recorded = record_evader("sim10", 1002, tmp_path / "moves.json")
+    (tmp_path / "s.toml").write_text(
+        'preset = "sim10"\nmode = "pe"\nseeds = { from = 1002, to = 1002 }\n\n'
+        '[grid]\n"max_ticks" = [5000, 6000]\n'
+    )
+    game = f"py-{uuid.uuid4().hex[:12]}"
+    out = subprocess.run(
+        [peg_bin(), "sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "s.csv"),
+         "--jobs", "1", "--layout", "processes", "--game", game, "--evader-cmd", AGENT],
+        cwd=HERE, env=run_env(tmp_path) | {"RUST_LOG": "warn"}, capture_output=True, text=True,
+        timeout=180,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "starting new ones" not in out.stderr, out.stderr
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "s.csv")))
+    assert len(rows) == 2
+    assert [r["trajectory_hash"] for r in rows] == [recorded, recorded]
+    assert shm_of(f"{game}-0-1") == []

@@ -9,6 +9,25 @@ use peg_supervisor::processes::{self, Commands, Launch, ProcessError};
 use peg_world::{Scenario, Terrain};
 use std::time::Duration;
 
+/// The transport `--transport` names (iceoryx2 when absent).
+pub fn transport(t: Option<crate::commands::run::RunTransport>) -> Transport {
+    match t {
+        Some(crate::commands::run::RunTransport::Uds) => Transport::Uds,
+        _ => Transport::Iceoryx2,
+    }
+}
+
+/// The game id `--game` gives, checked, or a fresh one.
+pub fn game_id(given: Option<&str>) -> Result<String> {
+    match given {
+        Some(g) => {
+            peg_ipc::check_game_id(g).context("--game")?;
+            Ok(g.to_string())
+        }
+        None => Ok(crate::commands::run::fresh_game_id()),
+    }
+}
+
 #[derive(Debug, Clone, clap::Args)]
 pub struct LayoutArgs {
     /// The world process's command line (default: `peg-world` beside `peg`);

@@ -212,10 +212,68 @@ fn bench_bad_flags_exit_2() {
             &["bench", "--preset", "no-such-preset"][..],
             "no-such-preset",
         ),
+        (&["bench", "--terrain-size", "0"][..], "--terrain-size"),
+        (&["bench", "--terrain-size", "300,x"][..], "--terrain-size"),
+        (&["bench", "--terrain-size", "20000"][..], "300 to 16384"),
+        (&["bench", "--terrain-size", "64"][..], "300 to 16384"),
     ] {
         let o = peg(args, dir.path());
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
         assert!(o.stdout.is_empty(), "{args:?}: output on stdout");
     }
+}
+
+#[test]
+fn bench_by_terrain_size_reports_each_process_and_the_shared_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = peg(
+        &[
+            "bench",
+            "--games",
+            "1",
+            "--json",
+            "--attach-sides",
+            "300",
+            "--terrain-size",
+            "300,1200",
+            "--transport",
+            "both",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let b: Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
+    let mut mapped = Vec::new();
+    for side in ["300", "1200"] {
+        for t in ["iceoryx2", "uds"] {
+            let x = &b["sizes"][side][t];
+            for f in ["terrain_ms", "startup_ms", "attach_ms"] {
+                assert!(
+                    x[f].as_f64().is_some_and(|v| v > 0.0),
+                    "{side} {t} {f}: {b}"
+                );
+            }
+            for role in ["evader", "pursuer"] {
+                assert!(number(x, &format!("decision_p50_us.{role}")) > 0.0, "{b}");
+            }
+            let procs: &[&str] = if t == "uds" {
+                &["supervisor", "evader", "pursuer"]
+            } else {
+                &["supervisor", "world", "evader", "pursuer"]
+            };
+            for p in procs {
+                for q in ["rss", "pss", "private"] {
+                    assert!(
+                        number(x, &format!("memory_mb.{p}.{q}")) > 0.0,
+                        "{side} {t} {p}.{q}: {b}"
+                    );
+                }
+            }
+            assert_eq!(x["shm_mb"].is_object(), t == "iceoryx2", "{b}");
+        }
+        mapped.push(number(&b["sizes"][side]["iceoryx2"], "shm_mb.mapped"));
+    }
+    // The shared memory follows the terrain: 16 times the cells, more of it.
+    assert!(mapped[1] > mapped[0], "{mapped:?}");
 }

@@ -146,8 +146,11 @@ fn watching_a_game_that_is_not_running_or_not_iceoryx2_is_refused() {
     let mut game = StartedGame::start(&id, &["--transport", "uds", "--turn-delay-ms", "5"]);
     game.at_tick(1);
     let o = peg(&["ctl", "--game", &id, "watch", "--lines"], dir.path());
-    let _ = game.child.kill();
+    // Stopped, not killed: a killed supervisor's socket folder would stay
+    // in /tmp until the next UDS game removed it.
+    signal(game.child.id(), "-TERM");
     let _ = game.child.wait();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("Unix sockets"), "{}", stderr(&o));
+    assert_clean(&id);
 }

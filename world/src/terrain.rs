@@ -303,6 +303,32 @@ impl<'a> TerrainView<'a> {
         self.heights
     }
 
+    /// The heights' memory as bytes, native-endian: what the shared-memory
+    /// layout holds, and on a little-endian machine what the digest hashes,
+    /// in one piece instead of a call per cell.
+    pub fn heights_bytes(&self) -> &'a [u8] {
+        // SAFETY: f32 has no padding and u8 no alignment or validity
+        // requirements; the slice covers exactly the heights' memory.
+        unsafe {
+            std::slice::from_raw_parts(
+                self.heights.as_ptr().cast::<u8>(),
+                std::mem::size_of_val(self.heights),
+            )
+        }
+    }
+
+    /// The heights' little-endian bytes, in one piece for the digest: on
+    /// a little-endian machine their own memory ([`Self::heights_bytes`];
+    /// hashing 4 bytes a call was 100 million calls at 10000 x 10000),
+    /// else copied byte-swapped. Either way what `f32::to_le_bytes` gives.
+    fn le_height_bytes(&self) -> std::borrow::Cow<'a, [u8]> {
+        if cfg!(target_endian = "little") {
+            std::borrow::Cow::Borrowed(self.heights_bytes())
+        } else {
+            std::borrow::Cow::Owned(self.heights.iter().flat_map(|v| v.to_le_bytes()).collect())
+        }
+    }
+
     pub fn regions(&self) -> &'a [u8] {
         self.regions
     }
@@ -380,9 +406,7 @@ impl<'a> TerrainView<'a> {
         h.update(b"peg-terrain-v1");
         h.update(self.width.to_le_bytes());
         h.update(self.height.to_le_bytes());
-        for v in self.heights {
-            h.update(v.to_le_bytes());
-        }
+        h.update(self.le_height_bytes());
         h.update(self.regions);
         h.update(self.obstacles);
         hex(&h.finalize())

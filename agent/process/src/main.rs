@@ -78,6 +78,10 @@ struct Args {
     /// later, before answering (a first process only, unless --crash-on-resume).
     #[arg(long, value_name = "N", hide = true)]
     crash_at_tick: Option<u32>,
+    /// Test hook: --crash-at-tick only from the N-th game this process
+    /// serves on (0: its first; processes that stay).
+    #[arg(long, value_name = "N", hide = true, requires = "crash_at_tick")]
+    crash_at_game: Option<u32>,
     /// Test hook: --crash-at-tick applies to restarted processes too.
     #[arg(long, hide = true)]
     crash_on_resume: bool,
@@ -185,9 +189,16 @@ fn receive_once(link: &mut impl Link, what: Bytes, args: &Args) -> Result<Option
     }
 }
 
+/// What ended [`serve`]: a STOP (or the supervisor gone), or the NEXT
+/// message of a process set's next game.
+enum Served {
+    Stop,
+    Next(ObsMsg),
+}
+
 /// The agent's life once attached, over either transport: the hello, the
-/// state to resume from or the start values, then one answer per request
-/// until STOP.
+/// state to resume from (`resume`) or the start values, then one answer
+/// per request until STOP or NEXT.
 fn serve(
     link: &mut impl Link,
     view: TerrainView<'_>,
@@ -195,20 +206,19 @@ fn serve(
     rates: Option<Rates>,
     attach: Duration,
     args: &Args,
-) -> Result<()> {
+    resume: bool,
+) -> Result<Served> {
     let role = args.role.name();
-    if args.resume
-        && let Some(file) = &args.die_before_hello
-    {
+    if resume && let Some(file) = &args.die_before_hello {
         die_before_hello(file);
     }
     link.say(&hello(args, attach))?;
     // The scenario identity the start values were saved under, echoed in
     // the learned values.
     let mut identity = String::new();
-    if args.resume {
+    if resume {
         let Some(bytes) = receive_once(link, Bytes::Restore, args)? else {
-            return Ok(());
+            return Ok(Served::Stop);
         };
         let (state, id) = peg_agent::AgentState::decode(&bytes, role, rates)?;
         identity = id;
@@ -216,7 +226,7 @@ fn serve(
         tracing::info!(role, "resumed from the supervisor's state");
     } else if let Some(rates) = rates {
         let Some(bytes) = receive_once(link, Bytes::Values, args)? else {
-            return Ok(());
+            return Ok(Served::Stop);
         };
         identity = start_values(&mut agent, &bytes, args.role, rates)?;
     }
@@ -225,11 +235,12 @@ fn serve(
     loop {
         let m = match link.next_obs(Instant::now() + idle)? {
             Received::Got(m) => m,
-            Received::Stopped => return Ok(()),
+            Received::Stopped => return Ok(Served::Stop),
             Received::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
         };
         match step(&mut agent, view, &m, args, &identity)? {
-            Step::Stop => return Ok(()),
+            Step::Stop => return Ok(Served::Stop),
+            Step::Next => return Ok(Served::Next(m)),
             Step::Learned(Some(bytes)) => {
                 link.send_learned(&bytes)?;
                 tracing::debug!(role, tick = m.tick, "learned values sent");
@@ -251,6 +262,34 @@ fn serve(
             }
         }
     }
+}
+
+/// A next game on this process, either transport: the agent of the
+/// game folder's scenario on the terrain (its header and bytes), its
+/// hello saying how long the reset took since `started`, then [`serve`].
+/// A game that learns where the last did not (or the other way) is
+/// refused: the supervisor starts new processes for it.
+fn serve_next(
+    link: &mut impl Link,
+    next: &ObsMsg,
+    game: &mut GameText,
+    (header, bytes): (&TerrainHeader, &[u8]),
+    learns: bool,
+    started: Instant,
+    args: &Args,
+) -> Result<Served> {
+    let (view, text) = shm::terrain_view(header, bytes)?;
+    let (agent, rates) = game.build(text, args)?;
+    if rates.is_some() != learns {
+        bail!("a next game that learns where the last did not, or the other way");
+    }
+    tracing::debug!(
+        role = args.role.name(),
+        game = next.tick,
+        terrain = next.x != 0,
+        "next game"
+    );
+    serve(link, view, agent, rates, started.elapsed(), args, false)
 }
 
 /// The `--delay-ms` test hook is due at `tick`: always, or with
@@ -280,9 +319,16 @@ fn die_before_hello(file: &Path) {
     }
 }
 
+/// Next games this process has served (processes that stay), for the
+/// `--crash-at-game` test hook.
+static NEXT_GAMES: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
 /// The `--crash-at-tick` test hook is due at `tick`.
 fn crash_now(args: &Args, tick: u32) -> bool {
-    args.crash_at_tick.is_some_and(|t| tick >= t) && (!args.resume || args.crash_on_resume)
+    let game = NEXT_GAMES.load(std::sync::atomic::Ordering::Relaxed);
+    args.crash_at_tick.is_some_and(|t| tick >= t)
+        && args.crash_at_game.is_none_or(|g| game >= g)
+        && (!args.resume || args.crash_on_resume)
 }
 
 /// The terrain a supervisor sent (either transport; `header` and its
@@ -297,10 +343,11 @@ fn attach_agent<'a>(
     setup: Duration,
     arrived: Instant,
     over: &str,
+    game: &mut GameText,
 ) -> Result<(TerrainView<'a>, Player, Option<Rates>, Duration)> {
     let (view, scenario_text) = shm::terrain_view(header, bytes)?;
     let attach = setup + arrived.elapsed();
-    let (agent, rates) = build(scenario_text, args)?;
+    let (agent, rates) = game.build(scenario_text, args)?;
     tracing::info!(
         role = args.role.name(),
         width = view.width(),
@@ -311,9 +358,58 @@ fn attach_agent<'a>(
     Ok((view, agent, rates, attach))
 }
 
+/// Where the scenario of a process set's games comes from: the terrain's
+/// own copy for its first game, then the game folder's
+/// [`shm::GAME_FILE`] (`docs/processes.md`, "Processes that stay"); and
+/// the five systems loaded for the last game, kept while the scenario's
+/// `[fis]` stays the same.
+struct GameText {
+    /// The game folder's file, read at a NEXT (or by a restarted process
+    /// of a later game); `None`: the terrain's copy.
+    file: Option<String>,
+    networks: Option<(peg_world::scenario::FisSettings, Network)>,
+}
+
+impl GameText {
+    /// The first game's: a restarted process of a later game reads the
+    /// folder's file, which the supervisor wrote before that game.
+    fn first(args: &Args, dir: &Path) -> Result<GameText> {
+        let file = dir.join(shm::GAME_FILE);
+        let file = match args.resume && file.exists() {
+            true => Some(read_game_file(&file)?),
+            false => None,
+        };
+        Ok(GameText {
+            file,
+            networks: None,
+        })
+    }
+
+    /// At a NEXT: the next game's scenario from the folder's file.
+    fn next(&mut self, dir: &Path) -> Result<()> {
+        self.file = Some(read_game_file(&dir.join(shm::GAME_FILE))?);
+        Ok(())
+    }
+
+    /// The agent of this game ([`build`] of its scenario text).
+    fn build(&mut self, terrain_copy: &str, args: &Args) -> Result<(Player, Option<Rates>)> {
+        let text = self.file.as_deref().unwrap_or(terrain_copy);
+        build(text, args, &mut self.networks)
+    }
+}
+
+fn read_game_file(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))
+}
+
 /// The agent of `args.role` for the resolved scenario a supervisor sent
-/// (either transport), and its learning rates (learning modes).
-fn build(scenario_text: &str, args: &Args) -> Result<(Player, Option<Rates>)> {
+/// (either transport), and its learning rates (learning modes). The
+/// systems come from `networks` when its `[fis]` is this scenario's.
+fn build(
+    scenario_text: &str,
+    args: &Args,
+    networks: &mut Option<(peg_world::scenario::FisSettings, Network)>,
+) -> Result<(Player, Option<Rates>)> {
     let role = args.role.name();
     let scenario = Scenario::parse(
         scenario_text,
@@ -328,7 +424,14 @@ fn build(scenario_text: &str, args: &Args) -> Result<(Player, Option<Rates>)> {
             scenario.mode.name()
         )
     })?;
-    let net = Network::load(&scenario.fis)?;
+    let net = match networks {
+        Some((fis, net)) if *fis == scenario.fis => net.clone(),
+        _ => {
+            let net = Network::load(&scenario.fis)?;
+            *networks = Some((scenario.fis.clone(), net.clone()));
+            net
+        }
+    };
     let rates = cfg.learning;
     let policy = args
         .policy
@@ -371,6 +474,8 @@ fn start_values(agent: &mut Player, bytes: &[u8], role: AgentRole, rates: Rates)
 enum Step {
     /// STOP: exit.
     Stop,
+    /// NEXT: this game is over, another begins on this process.
+    Next,
     /// FINISH: the last learning update was made; the learner's value file
     /// (learning agents) goes back to the supervisor.
     Learned(Option<Vec<u8>>),
@@ -393,6 +498,10 @@ fn step(
     if m.kind == obs_kind::STOP {
         tracing::debug!(role, "stop");
         return Ok(Step::Stop);
+    }
+    if m.kind == obs_kind::NEXT {
+        NEXT_GAMES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        return Ok(Step::Next);
     }
     if m.kind == obs_kind::FINISH {
         // The game is over: the last update, then the values go back.

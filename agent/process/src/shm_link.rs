@@ -3,7 +3,7 @@
 //! and opens its role's services: `obs/<role>` in, `move/<role>` out, the
 //! value services (learning modes) and `restore/<role>` (a restart).
 
-use super::{Args, Bytes, Link, Received, attach_agent, serve};
+use super::{Args, Bytes, GameText, Link, Received, Served, attach_agent, serve, serve_next};
 use anyhow::{Context, Result, bail};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -24,7 +24,7 @@ fn iox(what: &str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError + '_ {
 
 type BytesIn = Subscriber<ipc::Service, [u8], ()>;
 type BytesOut = Publisher<ipc::Service, [u8], ()>;
-type TerrainSample = Sample<ipc::Service, [u8], TerrainHeader>;
+type TerrainSample = Sample<ipc::Service, [shm::TerrainWord], TerrainHeader>;
 
 /// The agent's ports once attached.
 struct ShmLink {
@@ -126,19 +126,58 @@ pub fn run(args: &Args) -> Result<()> {
     let node = domain.node(role)?;
     let ports = TerrainPorts::open(&node, &domain)?;
     let setup = attach_started.elapsed();
-    let Some((sample, arrived)) = ports.wait(args, attach_deadline)? else {
+    let Some((mut sample, arrived)) = ports.wait(args, attach_deadline)? else {
         return Ok(());
     };
+    let dir = domain.root();
+    let mut game = GameText::first(args, dir)?;
     let (view, agent, rates, attach) = attach_agent(
         sample.user_header(),
-        sample.payload(),
+        shm::terrain_bytes(sample.payload()),
         args,
         setup,
         arrived,
         "",
+        &mut game,
     )?;
     let mut link = ShmLink::open(&node, &domain, role, rates.is_some(), args)?;
-    serve(&mut link, view, agent, rates, attach, args)
+    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
+    // Next games on this process: the scenario from the game folder and,
+    // when the terrain changed, the world's new sample.
+    while let Served::Next(m) = served {
+        let started = Instant::now();
+        game.next(dir)?;
+        if m.x != 0 {
+            drop(sample);
+            let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+            let Some((s, _)) = ports.wait(args, deadline)? else {
+                return Ok(());
+            };
+            sample = s;
+            // The newest sample is the next game's: the world published it
+            // before the NEXT was sent (an older one may wait here from a
+            // world restarted during the last game).
+            while let Some(s) = ports
+                .terrain
+                .receive()
+                .map_err(|e| iox("terrain receive")(&e))?
+            {
+                sample = s;
+            }
+        }
+        let learns = link.values.is_some();
+        let header = *sample.user_header();
+        served = serve_next(
+            &mut link,
+            &m,
+            &mut game,
+            (&header, shm::terrain_bytes(sample.payload())),
+            learns,
+            started,
+            args,
+        )?;
+    }
+    Ok(())
 }
 
 /// The ports the agent attaches with, kept until it exits. The fields are
@@ -146,7 +185,7 @@ pub fn run(args: &Args) -> Result<()> {
 struct TerrainPorts {
     world: Notifier<ipc::Service>,
     terrain_ready: Listener<ipc::Service>,
-    terrain: Subscriber<ipc::Service, [u8], TerrainHeader>,
+    terrain: Subscriber<ipc::Service, [shm::TerrainWord], TerrainHeader>,
 }
 
 impl TerrainPorts {

@@ -6,11 +6,12 @@
 //! continue from; then observations, each answered with a MOVE. Messages
 //! are `peg_protocol::uds` frames.
 
-use super::{Args, Bytes, Link, Received, attach_agent, serve};
+use super::{Args, Bytes, GameText, Link, Received, Served, attach_agent, serve, serve_next};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
-use peg_protocol::shm::{self, MoveMsg, ObsMsg};
+use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
 use peg_protocol::uds::{self, TerrainBuf, ToAgent, ToSupervisor};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 pub fn run(args: &Args) -> Result<()> {
@@ -98,8 +99,11 @@ impl Link for UdsLink {
             return Ok(Received::TimedOut);
         };
         let mut m = observation(msg)?;
-        // Keep only the newest request (as over shared memory).
-        while let Some(msg) = self.recv(Instant::now(), Duration::ZERO)? {
+        // Keep only the newest request (as over shared memory), up to a
+        // NEXT: the terrain frames may follow it.
+        while m.kind != obs_kind::NEXT
+            && let Some(msg) = self.recv(Instant::now(), Duration::ZERO)?
+        {
             m = observation(msg)?;
         }
         Ok(Received::Got(m))
@@ -122,26 +126,68 @@ fn serve_uds(args: &Args) -> Result<()> {
     let stream = connect(path).with_context(|| format!("connecting to {}", path.display()))?;
     let mut link = Framed::new(stream, uds::MAX_FRAME);
     let setup = attach_started.elapsed();
-    let first = link
-        .recv(attach_deadline, Duration::ZERO)?
-        .with_context(|| format!("no terrain from the supervisor within {timeout:?}"))?;
-    let arrived = Instant::now();
-    let ToAgent::Terrain(hello_msg) = uds::decode(first)? else {
-        bail!("the supervisor's first message is not the terrain");
-    };
-    let header = hello_msg.header()?;
-    let mut buf = TerrainBuf::zeroed(header.len());
-    if !link.recv_raw_into(buf.bytes_mut(), attach_deadline)? {
-        bail!("the terrain's bytes did not arrive within {timeout:?}");
-    }
-    let (view, agent, rates, attach) =
-        attach_agent(&header, buf.bytes(), args, setup, arrived, " (uds)")?;
+    let (mut header, mut buf, arrived) = receive_terrain(&mut link, attach_deadline, timeout)?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut game = GameText::first(args, &dir)?;
+    let (view, agent, rates, attach) = attach_agent(
+        &header,
+        buf.bytes(),
+        args,
+        setup,
+        arrived,
+        " (uds)",
+        &mut game,
+    )?;
     let mut link = UdsLink {
         link,
         timeout,
         spin: Duration::from_micros(args.spin_us),
     };
-    serve(&mut link, view, agent, rates, attach, args)
+    let learns = rates.is_some();
+    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
+    // Next games on this process: the scenario from the socket folder and,
+    // when the terrain changed, the terrain frames that follow the NEXT.
+    while let Served::Next(m) = served {
+        let started = Instant::now();
+        game.next(&dir)?;
+        if m.x != 0 {
+            let deadline = Instant::now() + timeout;
+            (header, buf, _) = receive_terrain(&mut link.link, deadline, timeout)?;
+        }
+        served = serve_next(
+            &mut link,
+            &m,
+            &mut game,
+            (&header, buf.bytes()),
+            learns,
+            started,
+            args,
+        )?;
+    }
+    Ok(())
+}
+
+/// The terrain frames (the header, then the raw bytes into an aligned
+/// buffer): the first message of a connection, and after a NEXT whose
+/// terrain changed. Also when the header arrived.
+fn receive_terrain(
+    link: &mut Framed,
+    deadline: Instant,
+    timeout: Duration,
+) -> Result<(shm::TerrainHeader, TerrainBuf, Instant)> {
+    let first = link
+        .recv(deadline, Duration::ZERO)?
+        .with_context(|| format!("no terrain from the supervisor within {timeout:?}"))?;
+    let arrived = Instant::now();
+    let ToAgent::Terrain(hello_msg) = uds::decode(first)? else {
+        bail!("expected the terrain from the supervisor");
+    };
+    let header = hello_msg.header()?;
+    let mut buf = TerrainBuf::zeroed(header.len());
+    if !link.recv_raw_into(buf.bytes_mut(), deadline)? {
+        bail!("the terrain's bytes did not arrive within {timeout:?}");
+    }
+    Ok((header, buf, arrived))
 }
 
 fn observation(msg: ToAgent) -> Result<shm::ObsMsg> {

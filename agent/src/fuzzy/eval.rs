@@ -138,6 +138,7 @@ impl FireReport {
     }
 }
 
+#[derive(Clone)]
 struct OutPre {
     lo: f64,
     hi: f64,
@@ -153,6 +154,7 @@ struct OutPre {
     off: usize,
 }
 
+#[derive(Clone)]
 struct Grid {
     strides: Vec<usize>,
     /// CSR: rules of cell `c` are `cell_rules[cell_start[c]..cell_start[c+1]]`.
@@ -178,6 +180,7 @@ const FL_EPS: f64 = 1e-6;
 
 /// A system compiled for evaluation: sample grids, precomputed output
 /// memberships and, where possible, the grid index of the rules.
+#[derive(Clone)]
 pub struct Evaluator {
     fis: Fis,
     opts: EvalOptions,

@@ -20,16 +20,33 @@ use peg_world::TerrainView;
 /// the meaning of a field; the type names below carry the payload layout's
 /// version (2 added [`obs_kind::FINISH`] and the value services, no layout
 /// change; 3 added the state delta to [`MoveMsg`], `peg/move.v2`, and the
-/// `restore/<role>` service).
-pub const PROTOCOL: u32 = 3;
+/// `restore/<role>` service; 4 added [`obs_kind::NEXT`] and
+/// [`world_event::NEXT`], processes that serve many games).
+pub const PROTOCOL: u32 = 4;
 
-/// Alignment of the terrain slice (the heights are its first bytes).
-pub const TERRAIN_ALIGN: usize = 8;
+/// The terrain sample's payload is a slice of these words: 8-byte
+/// aligned, and its chunk the terrain's size. (A `[u8]` slice with an
+/// 8-byte payload alignment would not do: iceoryx2 0.10 sizes a chunk as
+/// the element's size rounded up to the alignment, times the elements,
+/// so every byte took 8: a 300 x 300 game's terrain segment was 78 MB.)
+pub type TerrainWord = u64;
+
+/// The words that hold `len` terrain bytes.
+pub fn terrain_words(len: usize) -> usize {
+    len.div_ceil(std::mem::size_of::<TerrainWord>())
+}
+
+/// A terrain sample's payload as bytes (its last word may be padding).
+pub fn terrain_bytes(words: &[TerrainWord]) -> &[u8] {
+    // SAFETY: u8 has no alignment or validity requirements, and the
+    // slice covers exactly the words' memory.
+    unsafe { std::slice::from_raw_parts(words.as_ptr().cast::<u8>(), std::mem::size_of_val(words)) }
+}
 
 // Service names, relative to the game (`peg/<game>/<name>`, see `peg_ipc::Domain::service`).
 
-/// Publish-subscribe `[u8]` with [`TerrainHeader`]: the world → everyone,
-/// sent once, history 1. An event service of the same name wakes those
+/// Publish-subscribe `[TerrainWord]` with [`TerrainHeader`]: the world →
+/// everyone, sent once (and per next game with a new terrain), history 1. An event service of the same name wakes those
 /// waiting for it.
 pub const TERRAIN: &str = "terrain";
 /// Event: wakes the world (attach requests, commits, stop).
@@ -82,6 +99,10 @@ pub mod world_event {
     pub const COMMIT: usize = 2;
     /// The game is over: exit.
     pub const STOP: usize = 3;
+    /// A next game on the same processes (`docs/processes.md`, "Processes
+    /// that stay"): reload the scenario and terrain files and, when the
+    /// terrain's digest changed, publish the new terrain.
+    pub const NEXT: usize = 4;
 }
 
 /// Event ids on [`SUPERVISOR_EVENTS`].
@@ -148,9 +169,7 @@ pub fn write_terrain(view: TerrainView<'_>, scenario: &str, out: &mut [u8]) {
     let n = view.heights().len();
     debug_assert_eq!(out.len(), terrain_len(n, scenario.len()));
     let (h, rest) = out.split_at_mut(4 * n);
-    for (dst, v) in h.chunks_exact_mut(4).zip(view.heights()) {
-        dst.copy_from_slice(&v.to_ne_bytes());
-    }
+    h.copy_from_slice(view.heights_bytes());
     let (r, rest) = rest.split_at_mut(n);
     r.copy_from_slice(view.regions());
     let (o, s) = rest.split_at_mut(n);
@@ -184,20 +203,24 @@ pub fn check_protocol(got: u32) -> Result<(), SchemaError> {
 }
 
 /// The terrain and scenario of a received terrain sample, borrowed in
-/// place (no copy): `bytes` is the sample's payload.
+/// place (no copy): `bytes` is the sample's payload ([`terrain_bytes`]:
+/// up to a word of padding after the header's length), or over a socket
+/// the received bytes.
 pub fn terrain_view<'a>(
     header: &TerrainHeader,
     bytes: &'a [u8],
 ) -> Result<(TerrainView<'a>, &'a str), SchemaError> {
     check_protocol(header.protocol)?;
     let n = header.cells();
-    if bytes.len() != header.len() {
+    let padding = bytes.len().checked_sub(header.len());
+    if padding.is_none_or(|p| p >= std::mem::size_of::<TerrainWord>()) {
         return Err(SchemaError::Terrain(format!(
             "{} bytes, the header says {}",
             bytes.len(),
             header.len()
         )));
     }
+    let bytes = &bytes[..header.len()];
     let (h, rest) = bytes.split_at(4 * n);
     // SAFETY: every bit pattern is a valid f32, and `align_to` returns the
     // aligned middle only; a misaligned slice is refused below.
@@ -226,7 +249,19 @@ pub mod obs_kind {
     /// tick `tick`. Make the last learning update and send the learner on
     /// `learned/<role>`; a STOP follows.
     pub const FINISH: u32 = 3;
+    /// A next game on the same process (`docs/processes.md`, "Processes
+    /// that stay"): `tick` is the game's number in the series (1 for the
+    /// second game), `x` is 1 when the terrain changed (take the world's
+    /// new terrain sample, or over a socket the terrain frames that
+    /// follow). Build the agent again from the game folder's
+    /// [`GAME_FILE`], say hello, take the start values (learning modes).
+    pub const NEXT: u32 = 4;
 }
+
+/// The scenario of a process set's current game after its first, in the
+/// game's folder (the iceoryx2 domain's root, or the socket folder):
+/// written by the supervisor before it sends [`obs_kind::NEXT`].
+pub const GAME_FILE: &str = "game.toml";
 
 /// [`ObsMsg::intel`] values (`SPEC §8`).
 pub mod intel_kind {
@@ -388,13 +423,17 @@ pub mod services {
 
     /// The terrain: one publisher (the world), history 1 so a late or
     /// restarted subscriber gets the one sample without a re-send. Every
-    /// subscriber refers to the same chunk, so two chunks are preallocated
-    /// whatever the number of subscribers.
-    pub fn terrain(node: &IpcNode, d: &Domain) -> Result<PubSub<[u8], TerrainHeader>, IpcError> {
+    /// subscriber refers to the same chunk, but iceoryx2 preallocates
+    /// chunks for the worst case: subscribers x (buffer + borrowed) +
+    /// history + loan = 18, mapped (address space), the pages written only
+    /// for the samples sent (docs/performance.md, "Terrain sizes").
+    pub fn terrain(
+        node: &IpcNode,
+        d: &Domain,
+    ) -> Result<PubSub<[TerrainWord], TerrainHeader>, IpcError> {
         node.service_builder(&d.service(TERRAIN)?)
-            .publish_subscribe::<[u8]>()
+            .publish_subscribe::<[TerrainWord]>()
             .user_header::<TerrainHeader>()
-            .payload_alignment(Alignment::new(TERRAIN_ALIGN).expect("power of two"))
             .max_publishers(1)
             .max_subscribers(MAX_PORTS)
             .max_nodes(MAX_NODES)

@@ -51,6 +51,19 @@ pub fn finish_msg(tick: u32, position: Cell, seq: u64) -> ObsMsg {
     }
 }
 
+/// The NEXT message: game `game` of a process set begins on the same
+/// processes; `terrain_changed`: its terrain is not the last game's.
+pub fn next_msg(game: u32, terrain_changed: bool, seq: u64) -> ObsMsg {
+    ObsMsg {
+        seq,
+        protocol: shm::PROTOCOL,
+        kind: obs_kind::NEXT,
+        tick: game,
+        x: i32::from(terrain_changed),
+        ..ObsMsg::default()
+    }
+}
+
 /// The STOP message: the game is over, the agent exits.
 pub fn stop_msg() -> ObsMsg {
     ObsMsg {

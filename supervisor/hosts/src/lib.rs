@@ -6,7 +6,8 @@
 //! over a [`Link`]: iceoryx2 shared memory ([`ShmLink`]) or Unix sockets
 //! ([`UdsLink`]). It owns starting and stopping the children, deadlines
 //! and refused answers, restarts of dead, hung or replaced agents and of a
-//! dead world, and `peg ctl` requests.
+//! dead world, `peg ctl` requests, and processes that stay for the next
+//! game ([`ProcessSet`]).
 //!
 //! It must not decide anything a game computes (that is the referee's and
 //! the agents'), nor parse a command line: the `peg` command does that and
@@ -18,6 +19,6 @@ pub mod state;
 pub mod watcher;
 
 pub use processes::{
-    Launch, Link, MultiProcess, ProcessError, ShmLink, Transport, TurnStats, UdsHost, UdsLink,
-    play, play_with,
+    Launch, Link, MultiProcess, ProcessError, ProcessSet, Processes, ShmLink, Transport, TurnStats,
+    UdsHost, UdsLink, play, play_with,
 };

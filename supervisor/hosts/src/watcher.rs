@@ -39,7 +39,7 @@ pub enum WatchError {
 pub struct StateWatcher {
     domain: Domain,
     // Ports before the node: iceoryx2 wants them dropped first.
-    terrain: Sample<ipc::Service, [u8], TerrainHeader>,
+    terrain: Sample<ipc::Service, [shm::TerrainWord], TerrainHeader>,
     state: Subscriber<ipc::Service, GameState, ()>,
     _node: Node<ipc::Service>,
 }
@@ -101,11 +101,13 @@ impl StateWatcher {
 
     /// The game's terrain and its resolved scenario (TOML), in place.
     pub fn terrain(&self) -> Result<(TerrainView<'_>, &str), WatchError> {
-        shm::terrain_view(self.terrain.user_header(), self.terrain.payload()).map_err(|source| {
-            WatchError::Schema {
-                game: self.domain.game().to_string(),
-                source,
-            }
+        shm::terrain_view(
+            self.terrain.user_header(),
+            shm::terrain_bytes(self.terrain.payload()),
+        )
+        .map_err(|source| WatchError::Schema {
+            game: self.domain.game().to_string(),
+            source,
         })
     }
 

@@ -53,6 +53,17 @@ pub struct BenchArgs {
         hide = true
     )]
     pub attach_sides: Vec<u32>,
+    /// Also play one short game (50 ticks) of the default scenario on an
+    /// N x N terrain per side and transport, on new processes, and report
+    /// its start-up, attach, decision p50, each process's memory and the
+    /// shared memory it holds (e.g. 300,3000,10000).
+    #[arg(long, value_name = "N,...", value_delimiter = ',')]
+    pub terrain_size: Vec<u32>,
+    /// Play every multi-process game on new processes, as `peg run` does
+    /// (default: each transport's games on one set of processes that stay,
+    /// a next game being a reset; docs/processes.md).
+    #[arg(long)]
+    pub fresh_processes: bool,
     /// Per-turn decision deadline of the multi-process games.
     #[arg(long, value_name = "N", default_value_t = 2000, allow_negative_numbers = true, value_parser = crate::scenario_args::non_negative::<u64>)]
     pub deadline_ms: u64,
@@ -66,6 +77,9 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
     }
     if args.deadline_ms == 0 {
         bail!("--deadline-ms: must be at least 1");
+    }
+    if let Err(e) = bench::sizes::check_sides(&args.terrain_size) {
+        bail!("--terrain-size: {e}");
     }
     let r = args.scenario.resolve(args.mode)?;
     if args.scenario.print_scenario {
@@ -98,6 +112,8 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
         launch: args
             .layout
             .launch(&prefix, Duration::from_millis(args.deadline_ms))?,
+        fresh_processes: args.fresh_processes,
+        terrain_sides: args.terrain_size.clone(),
     };
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(bench::steps(&opts));
@@ -275,7 +291,52 @@ fn table(b: &BenchReport, label: &str) -> String {
     if let Some(t) = &b.transports {
         side_by_side(&mut s, t);
     }
+    if let Some(sizes) = &b.sizes {
+        by_size(&mut s, sizes);
+    }
     s
+}
+
+/// `--terrain-size`: one line per side and transport.
+fn by_size(
+    s: &mut String,
+    sizes: &std::collections::BTreeMap<
+        String,
+        std::collections::BTreeMap<String, bench::sizes::SizeBench>,
+    >,
+) {
+    let _ = writeln!(
+        s,
+        "\nterrain sizes (one 50-tick game each)   terrain  start-up  attach  decision p50    memory RSS/PSS/private (MB)         shm (MB)"
+    );
+    let mut sides: Vec<&String> = sizes.keys().collect();
+    sides.sort_by_key(|k| k.parse::<u64>().unwrap_or(u64::MAX));
+    for side in sides {
+        for (t, b) in &sizes[side] {
+            let dec: Vec<String> = b
+                .decision_p50_us
+                .iter()
+                .map(|(r, v)| format!("{r} {v:.1} us"))
+                .collect();
+            let mem: Vec<String> = b
+                .memory_mb
+                .iter()
+                .map(|(r, m)| format!("{r} {:.0}/{:.0}/{:.0}", m.rss, m.pss, m.private))
+                .collect();
+            let shm = b.shm_mb.map_or("-".to_string(), |m| {
+                format!("{:.1} mapped, {:.1} resident", m.mapped, m.resident)
+            });
+            let _ = writeln!(
+                s,
+                "  {side:>6} x {side:<6} {t:<9} {:>8.0} ms {:>6.1} ms {:>6.1} ms  {}  {}  {shm}",
+                b.terrain_ms,
+                b.startup_ms,
+                b.attach_ms,
+                dec.join(", "),
+                mem.join(", ")
+            );
+        }
+    }
 }
 
 /// The transports' figures side by side, each against iceoryx2.
@@ -303,7 +364,14 @@ fn side_by_side(s: &mut String, t: &std::collections::BTreeMap<String, bench::Tr
         ),
         ("turn p50 (us)".to_string(), row(&|x| x.turn_us.p50)),
         ("turn p99 (us)".to_string(), row(&|x| x.turn_us.p99)),
-        ("start-up per game (ms)".to_string(), row(&|x| x.startup_ms)),
+        (
+            "start-up, new processes (ms)".to_string(),
+            row(&|x| x.startup_ms),
+        ),
+        (
+            "next game, kept processes (ms)".to_string(),
+            row(&|x| x.next_game_ms.unwrap_or(f64::NAN)),
+        ),
         ("wall, all games (s)".to_string(), row(&|x| x.wall_s)),
     ];
     for side in sides {

@@ -8,8 +8,9 @@
 
 use crate::scenario_args::ScenarioArgs;
 use anyhow::{Result, bail};
-use peg_supervisor::game::{self, GameOptions};
+use peg_supervisor::game::GameOptions;
 use peg_supervisor::learning;
+use peg_supervisor::processes::{Layout, ProcessError, Processes};
 use peg_supervisor::result::GameResult;
 use peg_world::Mode;
 use peg_world::scenario::AgentRole;
@@ -42,6 +43,29 @@ pub struct LearnArgs {
     /// per agent (with --seeds > 1, the means over the seeds).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Run every agent inside this process (default: one process per
+    /// role, kept from run to run and seed to seed, with the same results
+    /// and value files; docs/processes.md, "Processes that stay").
+    #[arg(long)]
+    pub in_process: bool,
+    #[command(flatten)]
+    pub layout: crate::layout_args::LayoutArgs,
+    /// The transport between the processes: iceoryx2 shared memory (the
+    /// default) or Unix domain sockets.
+    #[arg(
+        long,
+        value_enum,
+        value_name = "TRANSPORT",
+        conflicts_with = "in_process"
+    )]
+    pub transport: Option<crate::commands::run::RunTransport>,
+    /// Per-turn decision deadline of the agent processes.
+    #[arg(long, value_name = "N", default_value_t = 2000, allow_negative_numbers = true, value_parser = crate::scenario_args::non_negative::<u64>)]
+    pub deadline_ms: u64,
+    /// The agent processes' game id (their set K is `ID-K`; a fresh one
+    /// when absent).
+    #[arg(long, value_name = "ID", conflicts_with = "in_process")]
+    pub game: Option<String>,
 }
 
 /// Mean and 95 % confidence half-width of one quantity at one run index.
@@ -78,6 +102,15 @@ pub fn run(args: LearnArgs) -> Result<ExitCode> {
         print!("{}", scenario.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
+    if args.deadline_ms == 0 {
+        bail!("--deadline-ms: must be at least 1");
+    }
+    // Bad input exits 2 before any process starts: the first seed's
+    // terrain, positions and fuzzy systems.
+    let first = peg_world::build_terrain(&scenario, &r.label)?;
+    peg_supervisor::InProcess::new(&scenario, first.view(), &r.label)?;
+    drop(first);
+    let mut games = layout(&args)?;
     let mut results: Vec<GameResult> = Vec::new();
     for k in 0..u64::from(args.seeds) {
         let s = peg_world::Scenario {
@@ -95,7 +128,19 @@ pub fn run(args: LearnArgs) -> Result<ExitCode> {
                 learners,
                 ..GameOptions::default()
             };
-            let report = game::play(&s, &terrain, &r.label, &opts, &mut ())?;
+            let report = match games.play(&s, &terrain, &r.label, &opts) {
+                Ok(report) => report,
+                Err(ProcessError::Interrupted) => {
+                    eprintln!("peg: interrupted; the agent processes were stopped");
+                    return Ok(ExitCode::from(130));
+                }
+                // In process the error is the game's own (its exit code
+                // is the in-process one).
+                Err(ProcessError::Game(e)) if matches!(games, Layout::InProcess) => {
+                    return Err(e.into());
+                }
+                Err(e) => return Err(e.into()),
+            };
             if let Some(dir) = &args.values {
                 learning::save(&s, &digest, dir, &report.learners)?;
             }
@@ -103,6 +148,7 @@ pub fn run(args: LearnArgs) -> Result<ExitCode> {
             results.push(report.result);
         }
     }
+    games.shutdown();
     let summary = (args.seeds > 1).then(|| summarise(&results, args.runs));
     if let Some(dir) = &args.out {
         let png = peg_viz::encode_png(&chart(&r.label, &scenario, &results, summary.as_deref()))?;
@@ -128,6 +174,23 @@ pub fn run(args: LearnArgs) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Where the runs are played (`--in-process`, else one set of agent
+/// processes kept from run to run).
+fn layout(args: &LearnArgs) -> Result<Layout> {
+    if args.in_process {
+        return Ok(Layout::InProcess);
+    }
+    peg_ipc::install_stop_signals();
+    let launch = args.layout.launch(
+        &crate::layout_args::game_id(args.game.as_deref())?,
+        std::time::Duration::from_millis(args.deadline_ms),
+    )?;
+    Ok(Layout::Processes(Processes::new(
+        crate::layout_args::transport(args.transport),
+        launch,
+    )))
 }
 
 /// Thesis tables 23-25: path length and violations per agent per run.

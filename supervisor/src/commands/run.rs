@@ -89,7 +89,7 @@ pub enum RunTransport {
     Uds,
 }
 
-pub fn run(mut args: RunArgs) -> Result<ExitCode> {
+pub fn run(args: RunArgs) -> Result<ExitCode> {
     let r = args.scenario.resolve(args.mode)?;
     let scenario = r.scenario;
     if args.scenario.print_scenario {
@@ -97,17 +97,8 @@ pub fn run(mut args: RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::SUCCESS);
     }
     check_args(&args, &scenario)?;
-    let transport = match args.transport {
-        Some(RunTransport::Uds) => peg_supervisor::Transport::Uds,
-        _ => peg_supervisor::Transport::Iceoryx2,
-    };
-    let game_id = match args.game.take() {
-        Some(g) => {
-            peg_ipc::check_game_id(&g).context("--game")?;
-            g
-        }
-        None => fresh_game_id(),
-    };
+    let transport = crate::layout_args::transport(args.transport);
+    let game_id = crate::layout_args::game_id(args.game.as_deref())?;
 
     // Everything that can be wrong with the input is found here, before
     // the first tick: terrain, positions, fuzzy systems.
@@ -314,7 +305,7 @@ fn print_report(
 }
 
 /// A game id unique on this machine: process id and start time.
-fn fresh_game_id() -> String {
+pub fn fresh_game_id() -> String {
     let t = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap_or_default();

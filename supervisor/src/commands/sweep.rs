@@ -63,6 +63,56 @@ pub struct SweepArgs {
     /// named on stderr, the others play. Useful over random terrains.
     #[arg(long)]
     pub skip_unplayable: bool,
+    /// Where the games are played: in this process (the default), or
+    /// `processes`: one world and agent processes per job, kept from game
+    /// to game (docs/processes.md, "Processes that stay"); the same rows.
+    #[arg(long, value_enum, default_value = "in-process")]
+    pub layout: SweepLayout,
+    /// With --layout processes: the transport between the processes.
+    #[arg(long, value_enum, value_name = "TRANSPORT")]
+    pub transport: Option<crate::commands::run::RunTransport>,
+    /// With --layout processes: the per-turn decision deadline.
+    #[arg(long, value_name = "N", default_value_t = 2000, allow_negative_numbers = true, value_parser = crate::scenario_args::non_negative::<u64>)]
+    pub deadline_ms: u64,
+    /// With --layout processes: the game id of the processes (job J's
+    /// set K is `ID-J-K`; a fresh one when absent).
+    #[arg(long, value_name = "ID")]
+    pub game: Option<String>,
+    #[command(flatten)]
+    pub processes: crate::layout_args::LayoutArgs,
+}
+
+/// `--layout` of `peg sweep`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SweepLayout {
+    InProcess,
+    Processes,
+}
+
+/// What makes each job's [`sweep::Layout`] (`--layout`): with
+/// `processes`, job `j`'s processes take game ids `ID-j-SET`.
+fn layout_maker(args: &SweepArgs) -> Result<impl Fn(usize) -> sweep::Layout + Sync + use<>> {
+    let launch = match args.layout {
+        SweepLayout::InProcess => None,
+        SweepLayout::Processes => {
+            peg_ipc::install_stop_signals();
+            Some(args.processes.launch(
+                &crate::layout_args::game_id(args.game.as_deref())?,
+                std::time::Duration::from_millis(args.deadline_ms),
+            )?)
+        }
+    };
+    let transport = crate::layout_args::transport(args.transport);
+    Ok(move |job: usize| match &launch {
+        None => sweep::Layout::InProcess,
+        Some(l) => sweep::Layout::Processes(peg_supervisor::processes::Processes::new(
+            transport,
+            peg_supervisor::processes::Launch {
+                game: format!("{}-{job}", l.game),
+                ..l.clone()
+            },
+        )),
+    })
 }
 
 /// `K/N` with 1 <= K <= N.
@@ -85,6 +135,13 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
+    if args.deadline_ms == 0 {
+        bail!("--deadline-ms: must be at least 1");
+    }
+    if (args.transport.is_some() || args.game.is_some()) && args.layout != SweepLayout::Processes {
+        bail!("--transport and --game: name agent processes; give --layout processes too");
+    }
+    let new_layout = layout_maker(&args)?;
     let sweep = Sweep::load(&args.sweep, args.dem.as_deref())?;
     let mut header = sweep.header();
     let mut games = sweep.games();
@@ -149,6 +206,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
             &header,
             &existing,
             &say,
+            &new_layout,
         )?;
     }
 
@@ -175,6 +233,7 @@ fn play(
     header: &[String],
     existing: &sweep::Existing,
     say: &dyn Fn(&str),
+    new_layout: &(dyn Fn(usize) -> sweep::Layout + Sync),
 ) -> Result<usize> {
     // The games of this run: the whole sweep, or the shard's.
     let before = total - pending.len();
@@ -208,10 +267,11 @@ fn play(
     let mut write_error: Option<SweepError> = None;
     let mut failures: Vec<SweepError> = Vec::new();
     let mut played = 0usize;
-    sweep::run_parallel(
+    sweep::run_parallel_with(
         pending,
         jobs,
-        |g| sweep.play(g, &terrains),
+        new_layout,
+        |layout, g| sweep.play(g, &terrains, layout),
         |i, r| {
             let g = pending[i];
             match r {

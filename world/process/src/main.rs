@@ -70,7 +70,7 @@ fn run(args: &Args) -> Result<()> {
     let layers = terrain_layers(args, &scenario, &label)?;
 
     let node = domain.node("world")?;
-    let terrain = Published::publish(&node, &domain, layers, &text)?;
+    let mut terrain = Published::publish(&node, &domain, layers, &text)?;
     let commits = services::commit(&node, &domain)?
         .subscriber_builder()
         .create()
@@ -87,7 +87,7 @@ fn run(args: &Args) -> Result<()> {
         .notify_with_custom_event_id(EventId::new(supervisor_event::WORLD_READY))
         .map_err(|e| peg_ipc::IpcError::iox("world ready", e))?;
     tracing::info!(game = %args.game, bytes = terrain.len, "terrain published");
-    serve(args, &terrain, &commits, &state)
+    serve(args, &mut terrain, &commits, &state, &supervisor)
 }
 
 /// The first phase: builds the scenario's terrain layers, or loads them
@@ -113,12 +113,13 @@ fn terrain_layers(args: &Args, scenario: &Scenario, label: &str) -> Result<Layer
 /// kept while the world serves. The fields are dropped in the reverse of
 /// their opening order.
 struct Published {
-    publisher: Publisher<ipc::Service, [u8], TerrainHeader>,
-    _service: PortFactory<ipc::Service, [u8], TerrainHeader>,
+    publisher: Publisher<ipc::Service, [shm::TerrainWord], TerrainHeader>,
+    _service: PortFactory<ipc::Service, [shm::TerrainWord], TerrainHeader>,
     wake: Listener<ipc::Service>,
     terrain_ready: Notifier<ipc::Service>,
-    /// The sample's length in bytes.
+    /// The last sample's length in bytes, and its terrain's digest.
     len: usize,
+    digest: String,
 }
 
 impl Published {
@@ -145,16 +146,38 @@ impl Published {
             .map_err(|e| peg_ipc::IpcError::iox("world listener", e))?;
         let terrain_svc = services::terrain(node, domain)?;
         let len = shm::terrain_len(width as usize * height as usize, text.len());
+        // A next game's terrain may be larger (`world_event::NEXT`): the
+        // segment then grows instead of refusing the loan.
         let publisher = terrain_svc
             .publisher_builder()
-            .initial_max_slice_len(len)
+            .initial_max_slice_len(shm::terrain_words(len))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .max_loaned_samples(1)
             .create()
             .map_err(|e| peg_ipc::IpcError::iox("terrain publisher", e))?;
+        let mut published = Published {
+            publisher,
+            _service: terrain_svc,
+            wake,
+            terrain_ready,
+            len,
+            digest: String::new(),
+        };
+        published.send(layers, text)?;
+        Ok(published)
+    }
+
+    /// Publishes `layers` and the scenario's `text` in one sample (the
+    /// layers are dropped once written) and wakes the subscribed agents.
+    fn send(&mut self, layers: Layers, text: &str) -> Result<()> {
+        let (width, height) = layers.size();
+        let len = shm::terrain_len(width as usize * height as usize, text.len());
+        let digest_hex = layers.digest();
         let mut digest = [0u8; 64];
-        digest.copy_from_slice(layers.digest().as_bytes());
-        let mut sample = publisher
-            .loan_slice_uninit(len)
+        digest.copy_from_slice(digest_hex.as_bytes());
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(shm::terrain_words(len))
             .map_err(|e| peg_ipc::IpcError::iox("terrain sample", e))?;
         *sample.user_header_mut() = TerrainHeader {
             protocol: shm::PROTOCOL,
@@ -165,27 +188,63 @@ impl Published {
         };
         // Write the bytes in place: no terrain-sized temporary.
         let out = sample.payload_mut();
-        // SAFETY: `MaybeUninit<u8>` and `u8` have the same layout; every byte
-        // is written by `write_terrain` before `assume_init`.
-        let bytes =
-            unsafe { std::slice::from_raw_parts_mut(out.as_mut_ptr().cast::<u8>(), out.len()) };
-        layers.write(text, bytes);
+        // SAFETY: the words' memory as bytes (u8 has no alignment or
+        // validity requirements); every byte is written below, the layers
+        // and scenario by `write` and the last word's padding with zeros,
+        // before `assume_init`.
+        let bytes = unsafe {
+            std::slice::from_raw_parts_mut(
+                out.as_mut_ptr().cast::<u8>(),
+                std::mem::size_of_val(out),
+            )
+        };
+        let (data, padding) = bytes.split_at_mut(len);
+        layers.write(text, data);
+        padding.fill(0);
         // SAFETY: fully initialised above.
         let sample = unsafe { sample.assume_init() };
         sample
             .send()
             .map_err(|e| peg_ipc::IpcError::iox("terrain send", e))?;
+        self.len = len;
+        self.digest = digest_hex;
         drop(layers);
-        terrain_ready
+        self.terrain_ready
             .notify()
             .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
-        Ok(Published {
-            publisher,
-            _service: terrain_svc,
-            wake,
-            terrain_ready,
-            len,
-        })
+        Ok(())
+    }
+
+    /// A next game (`world_event::NEXT`): the scenario and the digest the
+    /// supervisor wrote beside its first ones (`--scenario`, and
+    /// `terrain.sha256` beside `--terrain`); a terrain whose digest is not
+    /// the published one is loaded from `--terrain` and published.
+    fn next(&mut self, args: &Args) -> Result<()> {
+        let (Some(file), Some(_)) = (&args.terrain, &args.digest) else {
+            bail!("a next game needs a world started with --terrain");
+        };
+        let digest_file = file.with_extension("sha256");
+        let digest = std::fs::read_to_string(&digest_file)
+            .with_context(|| format!("reading {}", digest_file.display()))?;
+        let digest = digest.trim();
+        if digest == self.digest {
+            tracing::debug!("next game: the same terrain");
+            return Ok(());
+        }
+        let started = Instant::now();
+        let scenario = Scenario::load(&args.scenario)?;
+        let text = std::fs::read_to_string(&args.scenario)
+            .with_context(|| format!("reading {}", args.scenario.display()))?;
+        let layers = Layers::load(file, digest, &scenario)?;
+        let loaded = started.elapsed();
+        self.send(layers, &text)?;
+        tracing::info!(
+            bytes = self.len,
+            load_us = loaded.as_micros() as u64,
+            all_us = started.elapsed().as_micros() as u64,
+            "next game: terrain published"
+        );
+        Ok(())
     }
 }
 
@@ -194,21 +253,30 @@ impl Published {
 /// (republished as the game's state).
 fn serve(
     args: &Args,
-    terrain: &Published,
+    terrain: &mut Published,
     commits: &Subscriber<ipc::Service, shm::GameState, ()>,
     state: &Publisher<ipc::Service, shm::GameState, ()>,
+    supervisor: &Notifier<ipc::Service>,
 ) -> Result<()> {
     let idle = Duration::from_secs(args.idle_timeout_s);
     let mut last = Instant::now();
     loop {
         let mut stop = false;
+        let mut next = false;
         let mut woke = false;
         // A signal (SIGCONT after a SIGSTOP, a stop signal) only ends
         // this slice early: the flags below decide.
         peg_ipc::timed_wait(&terrain.wake, peg_ipc::WAIT_SLICE, |a| {
             woke = true;
             stop |= a.id.as_value() == world_event::STOP;
+            next |= a.id.as_value() == world_event::NEXT;
         })?;
+        if next {
+            terrain.next(args)?;
+            supervisor
+                .notify_with_custom_event_id(EventId::new(supervisor_event::WORLD_READY))
+                .map_err(|e| peg_ipc::IpcError::iox("world ready", e))?;
+        }
         if woke {
             last = Instant::now();
             // Attach requests: hand the history (the terrain) to new

@@ -81,6 +81,24 @@ pub trait Link: Sized {
     /// Blocks up to `timeout` for something from one of `seats`.
     fn block(&mut self, seats: &[usize], timeout: Duration) -> Result<(), String>;
 
+    /// A next game on the processes of the last (`docs/processes.md`,
+    /// "Processes that stay"): writes its scenario as the game folder's
+    /// `GAME_FILE` and, where the link keeps it, its terrain
+    /// (`terrain_changed`: not the last game's). A link with a world
+    /// hands both to it; [`Link::world_digest`] then gives the new
+    /// terrain's digest once the world serves it.
+    fn next_game(
+        &mut self,
+        scenario_text: &str,
+        terrain: &Terrain,
+        terrain_changed: bool,
+    ) -> Result<(), ProcessError>;
+    /// Sends `seat` the NEXT message `msg` (and, over a link without a
+    /// world, the terrain after it when it changed: `msg.x` is 1).
+    fn send_next(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
+        self.send(seat, msg)
+    }
+
     /// Links with a world: a new world is about to start (subscribe
     /// before it publishes).
     fn expect_world(&mut self) -> Result<(), ProcessError> {
@@ -95,6 +113,19 @@ pub trait Link: Sized {
     fn commit(&mut self, _st: GameState) {}
     /// Links with a world: asks it to stop.
     fn stop_world(&mut self) {}
+}
+
+/// Writes `bytes` to `path` through a temporary renamed into place, so
+/// that a process starting now reads the old file or the new one, whole
+/// (the game folder's files of a next game, either link).
+pub fn replace_file(path: &std::path::Path, bytes: &[u8]) -> Result<(), ProcessError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|source| ProcessError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 /// Waits until `ready(link)`, the stop flag, `give_up()` or `deadline`

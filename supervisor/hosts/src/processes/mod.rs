@@ -32,13 +32,15 @@
 //! hung or replaced agents, a dead world), [`ctl`] (`peg ctl` requests at
 //! tick boundaries) and [`proc`] (a child process); the transports are
 //! [`link`] (the trait and the wait over it), [`shm`] and [`uds`];
-//! [`play`] plays a whole game over the transport a user chose.
+//! [`play`] plays a whole game over the transport a user chose;
+//! [`series`] plays the next game on the same processes.
 
 mod ctl;
 mod link;
 mod play;
 mod proc;
 mod restart;
+mod series;
 mod shm;
 mod start;
 mod turn;
@@ -50,6 +52,7 @@ pub use link::Link;
 use link::{Bytes, Inbound, wait_until};
 pub use play::{Transport, play, play_with};
 pub(crate) use proc::{Proc, reap_within};
+pub use series::{Layout, ProcessSet, Processes};
 pub use shm::ShmLink;
 pub use uds::UdsLink;
 
@@ -502,6 +505,10 @@ pub struct MultiProcess<L: Link = ShmLink> {
     events: Vec<EventRecord>,
     world: Option<World>,
     game: String,
+    /// Games these processes played before the current one, and the
+    /// digest of the current game's terrain (`series`).
+    games: u32,
+    terrain_digest: String,
     link: L,
 }
 

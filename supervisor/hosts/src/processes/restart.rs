@@ -89,6 +89,14 @@ impl<L: Link> MultiProcess<L> {
             self.seats[i].argv = argv;
         }
         let cmd = self.seats[i].argv.join(" ");
+        // A new agent attaches to the world's terrain: a world that died
+        // too (not yet seen at a tick boundary) is started first, or the
+        // agent would wait for a terrain nobody serves.
+        if self.world.is_some()
+            && let Some(st) = self.procs[0].poll()
+        {
+            self.restart_world(&format!("exited ({st})"))?;
+        }
         let new = self.spawn_agent(i, true).map_err(|e| e.to_string())?;
         // The new process takes the old one's place.
         self.procs.swap_remove(old);

@@ -5,7 +5,7 @@
 //! world process serves the terrain in shared memory and gets each
 //! committed state.
 
-use super::link::{Bytes, Inbound, Link};
+use super::link::{Bytes, Inbound, Link, replace_file};
 use super::{Launch, ProcessError};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -40,9 +40,14 @@ pub struct ShmLink {
     wake: Listener<ipc::Service>,
     world: Notifier<ipc::Service>,
     commit: Publisher<ipc::Service, GameState, ()>,
-    /// Subscribed before a world starts, dropped once its terrain is in.
-    terrain: Option<Subscriber<ipc::Service, [u8], TerrainHeader>>,
+    /// Subscribed before a world starts (again for a restarted world);
+    /// next games' terrains come on it too.
+    terrain: Option<Subscriber<ipc::Service, [shm::TerrainWord], TerrainHeader>>,
     world_args: Vec<String>,
+    /// The digest of the terrain the world serves, and while a next
+    /// game's terrain is awaited, the last game's.
+    current: String,
+    stale: Option<String>,
     node: Node<ipc::Service>,
     domain: Domain,
     _lock: OwnerLock,
@@ -106,6 +111,8 @@ impl Link for ShmLink {
             commit,
             terrain: None,
             world_args,
+            current: terrain.view().digest(),
+            stale: None,
             node,
             domain,
             _lock: lock,
@@ -232,6 +239,38 @@ impl Link for ShmLink {
         peg_ipc::timed_wait(&self.wake, timeout, |_| {}).map_err(|e| e.to_string())
     }
 
+    /// Rewrites the world's files in place (renamed into place: a world
+    /// restarted now loads the new game's), then tells the world; a
+    /// changed terrain's sample is waited for with `world_digest`, which
+    /// passes over the last game's.
+    fn next_game(
+        &mut self,
+        scenario_text: &str,
+        terrain: &Terrain,
+        terrain_changed: bool,
+    ) -> Result<(), ProcessError> {
+        let root = self.domain.root().to_path_buf();
+        let view = terrain.view();
+        if terrain_changed {
+            let mut layers = vec![0u8; shm::terrain_len(view.heights().len(), 0)];
+            shm::write_terrain(view, "", &mut layers);
+            replace_file(&root.join("terrain.bin"), &layers)?;
+            self.stale = Some(std::mem::replace(&mut self.current, view.digest()));
+            // The subscriber the first terrain came on gets the next one:
+            // opening the service again would cost milliseconds.
+            if self.terrain.is_none() {
+                self.expect_world()?;
+            }
+        }
+        replace_file(&root.join("terrain.sha256"), self.current.as_bytes())?;
+        replace_file(&root.join("scenario.toml"), scenario_text.as_bytes())?;
+        replace_file(&root.join(shm::GAME_FILE), scenario_text.as_bytes())?;
+        self.world
+            .notify_with_custom_event_id(EventId::new(world_event::NEXT))
+            .map_err(|e| iox("world next")(&e))?;
+        Ok(())
+    }
+
     fn expect_world(&mut self) -> Result<(), ProcessError> {
         self.node.try_cleanup_dead_nodes();
         self.terrain = Some(
@@ -253,9 +292,15 @@ impl Link for ShmLink {
         };
         let header = *sample.user_header();
         drop(sample);
-        self.terrain = None;
         shm::check_protocol(header.protocol)?;
-        Ok(Some(header.digest_str().to_string()))
+        let digest = header.digest_str().to_string();
+        if self.stale.as_ref() == Some(&digest) {
+            // The last game's terrain, still the history: the next one
+            // comes on this subscriber.
+            return Ok(None);
+        }
+        self.stale = None;
+        Ok(Some(digest))
     }
 
     /// The world is off the turn's critical path: a failed commit is

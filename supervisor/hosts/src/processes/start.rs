@@ -79,17 +79,7 @@ impl<L: Link> MultiProcess<L> {
         let own = self.seats[i].proc;
         let mut dead = None;
         let procs = &mut self.procs;
-        let mut give_up = || {
-            for (p, proc) in procs.iter_mut().enumerate() {
-                if (watch_all || p == own)
-                    && let Some(st) = proc.poll()
-                {
-                    dead = Some((p, st));
-                    return true;
-                }
-            }
-            false
-        };
+        let mut give_up = || exited_first(procs, own, watch_all, &mut dead);
         let waited = self
             .link
             .connect(i, deadline, &mut give_up)
@@ -97,6 +87,22 @@ impl<L: Link> MultiProcess<L> {
         if waited != Waited::Ready {
             return Err(AttachFail::from_wait(waited, dead));
         }
+        self.await_hello(i, deadline, watch_all)
+    }
+
+    /// Waits for seat `i`'s hello on its connected link (see
+    /// [`Self::attach`]; without `watch_all` anything else it sends first
+    /// is passed over: a next game's hello may follow a late answer).
+    pub(super) fn await_hello(
+        &mut self,
+        i: usize,
+        deadline: Instant,
+        watch_all: bool,
+    ) -> Result<MoveMsg, AttachFail> {
+        let own = self.seats[i].proc;
+        let mut dead = None;
+        let procs = &mut self.procs;
+        let give_up = || exited_first(procs, own, watch_all, &mut dead);
         let mut hello = None;
         let mut bad = None;
         let ready = |link: &mut L| {
@@ -129,6 +135,25 @@ impl<L: Link> MultiProcess<L> {
             (waited, _, _) => Err(AttachFail::from_wait(waited, dead)),
         }
     }
+}
+
+/// Whether process `own` (with `watch_all`, any of `procs`) has exited;
+/// the first found goes into `dead` with its status.
+fn exited_first(
+    procs: &mut [Proc],
+    own: usize,
+    watch_all: bool,
+    dead: &mut Option<(usize, ExitStatus)>,
+) -> bool {
+    for (p, proc) in procs.iter_mut().enumerate() {
+        if (watch_all || p == own)
+            && let Some(st) = proc.poll()
+        {
+            *dead = Some((p, st));
+            return true;
+        }
+    }
+    false
 }
 
 /// Why an attach failed.
@@ -247,6 +272,8 @@ impl<L: Link> MultiProcess<L> {
             events: Vec::new(),
             world: None,
             game: launch.game.clone(),
+            games: 0,
+            terrain_digest: ours.to_string(),
             link,
         };
         Ok((host, agents))
@@ -284,19 +311,7 @@ impl<L: Link> MultiProcess<L> {
             let role = a.role.name();
             let start = start_values(scenario, a.role, learners, &self.identity)?;
             let link_args = self.link.open_seat(role, start.is_some())?;
-            let (learn, start_learner) = match start {
-                Some((rates, learner, start)) => (
-                    Some(LearnSeat {
-                        rates,
-                        coding: learner.coding(),
-                        start,
-                        received: None,
-                        done: None,
-                    }),
-                    Some(learner),
-                ),
-                None => (None, None),
-            };
+            let (learn, start_learner) = LearnSeat::split(start);
             self.seats.push(Seat {
                 role: a.role,
                 proc: usize::MAX,
@@ -496,6 +511,28 @@ impl<L: Link> MultiProcess<L> {
             (_, _, Some((p, st))) => Err(self.procs[p].exited_early(st)),
             (Waited::TimedOut, _, _) => Err(self.procs[0].attach_timeout(timeout)),
             _ => Err(ProcessError::Interrupted),
+        }
+    }
+}
+
+impl LearnSeat {
+    /// A learning seat from [`start_values`], and the learner its agent
+    /// starts from (both `None` for an agent that does not learn).
+    pub(super) fn split(
+        start: Option<(Rates, Learner, Vec<u8>)>,
+    ) -> (Option<LearnSeat>, Option<Learner>) {
+        match start {
+            Some((rates, learner, start)) => (
+                Some(LearnSeat {
+                    rates,
+                    coding: learner.coding(),
+                    start,
+                    received: None,
+                    done: None,
+                }),
+                Some(learner),
+            ),
+            None => (None, None),
         }
     }
 }

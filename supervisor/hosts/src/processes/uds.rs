@@ -10,7 +10,7 @@
 //! listening for the whole game so that a restarted agent connects where
 //! the first one did, and `ctl.sock`.
 
-use super::link::{Bytes, Inbound, Link};
+use super::link::{Bytes, Inbound, Link, replace_file};
 use super::{Launch, ProcessError};
 use peg_ipc::Waited;
 use peg_ipc::uds::{self as ipc_uds, FrameError, Framed, SocketDir};
@@ -68,25 +68,45 @@ impl Link for UdsLink {
 
     fn open(launch: &Launch, scenario_text: &str, terrain: &Terrain) -> Result<Self, ProcessError> {
         let dir = SocketDir::create(&launch.game, std::path::Path::new(ipc_uds::SOCKET_BASE))?;
-        let view = terrain.view();
-        let mut digest = [0u8; 64];
-        digest.copy_from_slice(view.digest().as_bytes());
-        let header = TerrainHeader {
-            protocol: shm::PROTOCOL,
-            width: view.width(),
-            height: view.height(),
-            scenario_len: u32::try_from(scenario_text.len()).map_err(|_| {
-                super::start::scenario_err("the resolved scenario is too long".into())
-            })?,
-            digest,
-        };
-        let mut bytes = vec![0u8; header.len()];
-        shm::write_terrain(view, scenario_text, &mut bytes);
+        let (hello, bytes) = terrain_frames(scenario_text, terrain)?;
         Ok(UdsLink {
             seats: Vec::new(),
-            hello: TerrainHello::new(&header),
+            hello,
             bytes,
             dir,
+        })
+    }
+
+    /// The terrain frames a (re)connecting agent gets now carry this
+    /// game's terrain and scenario; the scenario also goes to the socket
+    /// folder's `GAME_FILE` for the agents already connected.
+    fn next_game(
+        &mut self,
+        scenario_text: &str,
+        terrain: &Terrain,
+        _terrain_changed: bool,
+    ) -> Result<(), ProcessError> {
+        let (hello, bytes) = terrain_frames(scenario_text, terrain)?;
+        (self.hello, self.bytes) = (hello, bytes);
+        replace_file(
+            &self.dir.path().join(shm::GAME_FILE),
+            scenario_text.as_bytes(),
+        )
+    }
+
+    fn send_next(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
+        self.send_msg(seat, &ToAgent::Obs(*msg))?;
+        if msg.x == 0 {
+            return Ok(());
+        }
+        let frame = ToAgent::Terrain(self.hello.clone());
+        self.send_msg(seat, &frame)?;
+        let s = &mut self.seats[seat];
+        let link = s.link.as_mut().ok_or("not connected")?;
+        let deadline = Instant::now() + Duration::from_secs(5);
+        link.send_raw(&self.bytes, deadline).map_err(|e| {
+            s.link = None;
+            format!("its socket failed: {e}")
         })
     }
 
@@ -203,4 +223,26 @@ impl Link for UdsLink {
             .collect();
         ipc_uds::poll_readable(&fds, timeout).map_err(|e| format!("poll: {e}"))
     }
+}
+
+/// The terrain as the agents get it: its header and its bytes (the
+/// shared-memory layout, the scenario's text at the end).
+fn terrain_frames(
+    scenario_text: &str,
+    terrain: &Terrain,
+) -> Result<(TerrainHello, Vec<u8>), ProcessError> {
+    let view = terrain.view();
+    let mut digest = [0u8; 64];
+    digest.copy_from_slice(view.digest().as_bytes());
+    let header = TerrainHeader {
+        protocol: shm::PROTOCOL,
+        width: view.width(),
+        height: view.height(),
+        scenario_len: u32::try_from(scenario_text.len())
+            .map_err(|_| super::start::scenario_err("the resolved scenario is too long".into()))?,
+        digest,
+    };
+    let mut bytes = vec![0u8; header.len()];
+    shm::write_terrain(view, scenario_text, &mut bytes);
+    Ok((TerrainHello::new(&header), bytes))
 }

@@ -34,12 +34,12 @@ mod tests;
 
 pub use crate::stats::{Rate, Stat, rate, stat, t95};
 pub use columns::{AGENT_FIELDS, LEGACY_AGENT_FIELDS};
-pub use play::run_parallel;
+pub use peg_hosts::processes::Layout;
+pub use play::{run_parallel, run_parallel_with};
 pub use store::{CsvOut, Existing, encode_rows, read_csv};
 pub use summary::{GroupSummary, Summary, summarise};
 pub use terrains::Terrains;
 
-use peg_game::game::GameError;
 use peg_world::scenario::AgentRole;
 use peg_world::{Scenario, ScenarioError};
 use sha2::{Digest, Sha256};
@@ -104,7 +104,7 @@ pub enum SweepError {
         file: String,
         place: String,
         #[source]
-        source: Box<GameError>,
+        source: Box<peg_hosts::processes::ProcessError>,
     },
     /// The results file cannot be read as this sweep's.
     #[error("{file}:{line}: {message}")]

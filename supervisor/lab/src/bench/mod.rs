@@ -31,13 +31,15 @@
 //! The top-level figures describe the first transport (iceoryx2 unless
 //! only uds is asked for); with two, `transports` has each one's.
 
+pub mod sizes;
+
 use peg_agent::Observation;
 use peg_game::game::{GameError, GameOptions, Host, InProcess, Timing, play_on, referee_for};
 use peg_game::referee::{PlayerFault, Players, Proposal, Tick};
 use peg_game::result::DecisionUs;
 use peg_hosts::Transport;
 use peg_hosts::processes::{
-    Launch, Link, MultiProcess, ProcessError, ShmLink, StartPhases, TurnStats, UdsLink,
+    Launch, Link, MultiProcess, ProcessError, Processes, ShmLink, StartPhases, TurnStats, UdsLink,
 };
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
@@ -123,6 +125,10 @@ pub struct BenchReport {
     /// With both transports: each one's figures, by name (`iceoryx2`, `uds`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub transports: Option<BTreeMap<String, TransportBench>>,
+    /// With `--terrain-size`: by side, then transport, a short game's
+    /// start-up, attach, decisions and memory ([`sizes`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sizes: Option<BTreeMap<String, BTreeMap<String, sizes::SizeBench>>>,
 }
 
 /// One transport's figures (CONTRACT: `transports.<name>`).
@@ -132,15 +138,25 @@ pub struct TransportBench {
     pub ipc_overhead_us: P50P99,
     /// The slower agent's attach by terrain side, in milliseconds.
     pub attach_ms: BTreeMap<String, f64>,
-    /// Added: the turn time, the games' wall time, and the mean start-up
-    /// (from starting the host to every agent attached) per game.
+    /// Added: the turn time, the games' wall time (the processes' start
+    /// and stop included), and the mean start-up of a new set of
+    /// processes (from starting the host to every agent attached: what
+    /// `peg run` pays per game).
     pub turn_us: P50P99,
     pub wall_s: f64,
     pub startup_ms: f64,
-    /// `startup_ms` by phase, in milliseconds (mean per game): `open`,
+    /// `startup_ms` by phase, in milliseconds (mean per start): `open`,
     /// `spawn_world`, `spawn_agents`, `world_ready`, `attach`
     /// (`peg_hosts::processes::StartPhases`); they add up to `startup_ms`.
     pub startup_phases_ms: BTreeMap<String, f64>,
+    /// The mean start of a next game on kept processes (processes that
+    /// stay, `docs/processes.md`), in milliseconds; absent with
+    /// `--fresh-processes` or one game.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub next_game_ms: Option<f64>,
+    /// Sets of processes started (1 when every game fitted the first set;
+    /// the number of games with `--fresh-processes`).
+    pub process_sets: u32,
 }
 
 /// The raw histograms behind a [`BenchReport`] (for the pictures).
@@ -161,9 +177,85 @@ struct Gathered {
     turn: Timing,
     overhead: Timing,
     wall: Duration,
+    /// Start-ups of new process sets, and their number.
     startup: Duration,
-    /// The start-up's phases, summed over the games.
+    starts: u32,
+    /// Their phases, summed.
     phases: [Duration; 5],
+    /// Next games on kept processes: their resets summed, and their number.
+    next: Duration,
+    nexts: u32,
+}
+
+impl Gathered {
+    /// One game's start: a new process set's, or a next game's on kept
+    /// processes (`next`).
+    fn add_start(&mut self, stats: &TurnStats, next: bool) {
+        if next {
+            self.next += stats.started;
+            self.nexts += 1;
+            return;
+        }
+        self.startup += stats.started;
+        self.starts += 1;
+        for (sum, (_, d)) in self.phases.iter_mut().zip(stats.phases.named()) {
+            *sum += d;
+        }
+    }
+}
+
+/// The processes a transport's games are played on: kept from game to
+/// game ([`Processes`]), or new ones per game (`--fresh-processes`).
+enum Sets {
+    Kept(Processes),
+    Fresh(Transport),
+}
+
+impl Sets {
+    fn new(transport: Transport, launch: &Launch, fresh: bool) -> Sets {
+        match fresh {
+            true => Sets::Fresh(transport),
+            false => Sets::Kept(Processes::new(transport, launch.clone())),
+        }
+    }
+
+    /// Plays one game; also whether it was a next game on kept processes.
+    fn play(
+        &mut self,
+        s: &Scenario,
+        terrain: &Terrain,
+        label: &str,
+        opts: &GameOptions,
+        launch: &Launch,
+        roles: &[AgentRole],
+    ) -> Result<(PlayedMulti, bool), BenchError> {
+        let set = match self {
+            Sets::Kept(set) => set,
+            Sets::Fresh(Transport::Iceoryx2) => {
+                let played = play_processes::<ShmLink>(s, terrain, label, opts, launch, roles)?;
+                return Ok((played, false));
+            }
+            Sets::Fresh(Transport::Uds) => {
+                let played = play_processes::<UdsLink>(s, terrain, label, opts, launch, roles)?;
+                return Ok((played, false));
+            }
+        };
+        let sets = set.sets();
+        let (report, stats) = set.play(s, terrain, label, opts)?;
+        let dec = roles
+            .iter()
+            .map(|&r| (r, set.timing(r).unwrap_or_default()))
+            .collect();
+        Ok(((report, stats, dec), set.sets() == sets))
+    }
+
+    /// Stops kept processes; how long it took.
+    fn shutdown(&mut self) -> Duration {
+        match self {
+            Sets::Kept(set) => set.shutdown(),
+            Sets::Fresh(_) => Duration::ZERO,
+        }
+    }
 }
 
 /// What each transport gathered, in the order of the bench's transports.
@@ -180,6 +272,11 @@ pub struct BenchOptions {
     pub transports: Vec<Transport>,
     /// How to start the processes; its `game` is the prefix of the game ids.
     pub launch: Launch,
+    /// Every game on new processes, as `peg run` plays one (default: the
+    /// games of a transport on one set of processes that stay).
+    pub fresh_processes: bool,
+    /// Terrain sides of the size measurement (`--terrain-size`; none: skipped).
+    pub terrain_sides: Vec<u32>,
 }
 
 /// Something happened (for a progress bar): one step of [`steps`].
@@ -188,7 +285,7 @@ pub type Progress<'a> = &'a mut dyn FnMut(&str);
 /// The number of progress steps of a bench.
 pub fn steps(opts: &BenchOptions) -> u64 {
     let n = opts.transports.len() as u64;
-    (1 + n) * opts.games + n * opts.attach_sides.len() as u64
+    (1 + n) * opts.games + n * (opts.attach_sides.len() + opts.terrain_sides.len()) as u64
 }
 
 /// Runs the bench of `scenario` (its seed is the first game's).
@@ -209,8 +306,11 @@ pub fn run(
         .map(|a| a.role)
         .collect();
     let (inproc, over, turns) = play_games(scenario, label, opts, &mut *progress, &roles)?;
-    let attach_ms = attach_times(scenario, label, opts, progress, &over)?;
-    let report = report(scenario, opts, &inproc, &over, &attach_ms, turns);
+    let attach_ms = attach_times(scenario, label, opts, &mut *progress, &over)?;
+    let mut report = report(scenario, opts, &inproc, &over, &attach_ms, turns);
+    if !opts.terrain_sides.is_empty() {
+        report.sizes = Some(sizes::sizes(scenario, label, opts, progress)?);
+    }
     let (_, g) = &over[0];
     let timings = BenchTimings {
         decisions: g.decisions.clone(),
@@ -245,6 +345,17 @@ fn play_games(
     let mut over: Vec<(Transport, Gathered)> =
         opts.transports.iter().map(|&t| (t, fresh())).collect();
     let mut turns = 0u64;
+    let mut sets: Vec<Sets> = opts
+        .transports
+        .iter()
+        .map(|&t| {
+            let launch = Launch {
+                game: format!("{}-{}", opts.launch.game, t.name()),
+                ..opts.launch.clone()
+            };
+            Sets::new(t, &launch, opts.fresh_processes)
+        })
+        .collect();
     for i in 0..opts.games {
         let s = Scenario {
             seed: scenario.seed.wrapping_add(i),
@@ -264,26 +375,17 @@ fn play_games(
         inproc.turn.add(&turn);
         add_decisions(&mut inproc.decisions, &dec);
 
-        for (transport, g) in &mut over {
+        for ((transport, g), procs) in over.iter_mut().zip(&mut sets) {
             progress(&format!("seed {} over {}", s.seed, transport.name()));
             let launch = Launch {
                 game: format!("{}-{}", game_opts.game, transport.name()),
                 ..opts.launch.clone()
             };
             let t0 = Instant::now();
-            let (b, stats, dec) = match transport {
-                Transport::Iceoryx2 => {
-                    play_processes::<ShmLink>(&s, &terrain, label, &game_opts, &launch, roles)?
-                }
-                Transport::Uds => {
-                    play_processes::<UdsLink>(&s, &terrain, label, &game_opts, &launch, roles)?
-                }
-            };
+            let ((b, stats, dec), next) =
+                procs.play(&s, &terrain, label, &game_opts, &launch, roles)?;
             g.wall += t0.elapsed();
-            g.startup += stats.started;
-            for (sum, (_, d)) in g.phases.iter_mut().zip(stats.phases.named()) {
-                *sum += d;
-            }
+            g.add_start(&stats, next);
             g.turn.add(&stats.turn);
             g.overhead.add(&stats.overhead);
             add_decisions(&mut g.decisions, &dec);
@@ -297,6 +399,9 @@ fn play_games(
             }
         }
         turns += u64::from(a.result.ticks);
+    }
+    for ((_, g), procs) in over.iter_mut().zip(&mut sets) {
+        g.wall += procs.shutdown();
     }
 
     Ok((inproc, over, turns))
@@ -371,15 +476,15 @@ fn report(
                         attach_ms: attach.clone(),
                         turn_us: g.turn.summary().into(),
                         wall_s: g.wall.as_secs_f64(),
-                        startup_ms: g.startup.as_secs_f64() * 1e3 / opts.games as f64,
+                        startup_ms: mean_ms(g.startup, g.starts),
                         startup_phases_ms: StartPhases::default()
                             .named()
                             .iter()
                             .zip(g.phases)
-                            .map(|((name, _), d)| {
-                                (name.to_string(), d.as_secs_f64() * 1e3 / opts.games as f64)
-                            })
+                            .map(|((name, _), d)| (name.to_string(), mean_ms(d, g.starts)))
                             .collect(),
+                        next_game_ms: (g.nexts > 0).then(|| mean_ms(g.next, g.nexts)),
+                        process_sets: g.starts,
                     },
                 )
             })
@@ -402,7 +507,13 @@ fn report(
         transport: first.name().into(),
         seed: scenario.seed,
         transports,
+        sizes: None,
     }
+}
+
+/// `total` over `n`, in milliseconds (0 when `n` is 0).
+fn mean_ms(total: Duration, n: u32) -> f64 {
+    total.as_secs_f64() * 1e3 / f64::from(n.max(1))
 }
 
 fn add_decisions(acc: &mut [(AgentRole, Timing)], dec: &[(AgentRole, Timing)]) {
