@@ -276,8 +276,7 @@ impl Agent {
         let route = (cfg.decision.route == Route::Memory).then(|| {
             Box::new(RouteFinder::with_costs(
                 radii,
-                cfg.decision.route_penalty,
-                cfg.decision.route_scaling,
+                crate::route::Penalty::of(&cfg.decision),
             ))
         });
         Agent {

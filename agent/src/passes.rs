@@ -14,7 +14,7 @@ use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Percept};
 use crate::window::{PERCEPT_RADIUS, Window};
-use peg_world::scenario::{AgentRole, SeparationWeights};
+use peg_world::scenario::{AgentRole, Approach, SeparationWeights};
 use peg_world::{Cell, Move, ObstacleType};
 
 /// What both passes of a decision read of the window (`SPEC §4`): the
@@ -286,10 +286,13 @@ impl Agent {
         let all_bad = candidates.iter().filter(|c| open(c)).all(|c| self.bad(*c));
         let unsafe_ = |c: &Cell| self.inside_radius(*c);
         // A destination inside a radius can only be reached through radii:
-        // near it (in the 9 x 9) nothing is dropped for lying in one.
-        let approaching = obs
-            .destination
-            .is_some_and(|d| pos.chebyshev(d) <= PERCEPT_RADIUS);
+        // near it (in the 9 x 9) nothing is dropped for lying in one. With
+        // `approach = "radius"` only when it does lie in one the window
+        // shows (docs/model.md, "Approach").
+        let approaching = obs.destination.is_some_and(|d| {
+            pos.chebyshev(d) <= PERCEPT_RADIUS
+                && (self.cfg.decision.approach == Approach::Open || self.in_seen_radius(w, d))
+        });
         let all_unsafe = approaching
             || candidates
                 .iter()

@@ -25,7 +25,7 @@
 use crate::agent::{Agent, Aim};
 use crate::known::{INF, KnownMap, heuristic};
 use crate::window::{PERCEPT_RADIUS, Window};
-use peg_world::scenario::{Avoid, RouteScaling};
+use peg_world::scenario::{Avoid, DecisionSettings, RouteScaling};
 use peg_world::{Cell, Move, ObstacleType};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -62,8 +62,7 @@ pub(crate) struct RouteFinder {
     pub(crate) next: Option<Cell>,
     /// `decision.route_penalty`, the penalty in sparse clutter, and how
     /// it follows the clutter seen.
-    base_penalty: u32,
-    scaling: RouteScaling,
+    penalty: Penalty,
 }
 
 /// The two shapes of a path of least moves between two cells whose cost
@@ -76,11 +75,10 @@ enum Shape {
 
 impl RouteFinder {
     /// A route whose costs give obstacles of type 1 and 2 the separation
-    /// radii `radii` and charge `penalty` per radius covering a cell,
-    /// scaled by `scaling`.
-    pub(crate) fn with_costs(radii: [i32; 2], penalty: u32, scaling: RouteScaling) -> RouteFinder {
+    /// radii `radii` and charge `penalty` per radius covering a cell.
+    pub(crate) fn with_costs(radii: [i32; 2], penalty: Penalty) -> RouteFinder {
         RouteFinder {
-            map: KnownMap::with_costs(radii, penalty),
+            map: KnownMap::with_costs(radii, penalty.base),
             node: Vec::new(),
             from: Vec::new(),
             generation: 0,
@@ -88,8 +86,7 @@ impl RouteFinder {
             path: Vec::new(),
             expanded: 0,
             next: None,
-            base_penalty: penalty,
-            scaling,
+            penalty,
         }
     }
 
@@ -107,7 +104,7 @@ impl RouteFinder {
         }
         // Every search starts afresh: no change needs replaying.
         self.map.clear_changed();
-        let p = scaled_penalty(self.base_penalty, self.scaling, self.map.coverage());
+        let p = self.penalty.at(self.map.coverage());
         self.map.set_penalty(p);
     }
 
@@ -260,25 +257,46 @@ impl RouteFinder {
 const SPARSE_COVERAGE: f64 = 0.3;
 
 /// The route's penalty per covering radius (`docs/model.md`, "Dense
-/// clutter"): the full `base` while at most [`SPARSE_COVERAGE`] of the
-/// known enterable cells lie inside a radius, then `base` times the
-/// square of the uncovered share relative to that (a quarter uncovered,
-/// as at obstacle density 0.08: an eighth of the penalty). Under the
-/// freespace assumption a high penalty sends the agent around every field
-/// it has seen into ground it has not, which in dense clutter is as
-/// covered: it explores instead of crossing. Tuned on default-scenario
-/// seeds 1-20 at obstacle densities 0.02, 0.04 and 0.08.
-pub(crate) fn scaled_penalty(
-    base: u32,
-    scaling: RouteScaling,
-    (enterable, covered): (u32, u32),
-) -> u32 {
-    if scaling == RouteScaling::Fixed || enterable == 0 {
-        return base;
+/// clutter" and "Route penalty"): `decision.route_penalty`,
+/// `route_scaling` and `route_exponent`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Penalty {
+    pub(crate) base: u32,
+    pub(crate) scaling: RouteScaling,
+    pub(crate) exponent: u32,
+}
+
+impl Penalty {
+    /// The curve `decision` sets.
+    pub(crate) fn of(decision: &DecisionSettings) -> Penalty {
+        Penalty {
+            base: decision.route_penalty,
+            scaling: decision.route_scaling,
+            exponent: decision.route_exponent,
+        }
     }
-    let uncovered = 1.0 - f64::from(covered) / f64::from(enterable);
-    let g = (uncovered / (1.0 - SPARSE_COVERAGE)).powi(2).min(1.0);
-    (f64::from(base) * g).round() as u32
+
+    /// The penalty for a known map of `enterable` cells, `covered` of
+    /// them inside a radius: the full `base` while at most
+    /// [`SPARSE_COVERAGE`] are, then `base` times the uncovered share
+    /// relative to that to the power `exponent` (a quarter uncovered, as
+    /// at obstacle density 0.08, with the default 4: a sixtieth). In
+    /// sparse clutter a high penalty keeps the route out of every radius
+    /// a way around exists for, through ground not yet seen if need be;
+    /// in dense clutter that ground is as covered, and the same penalty
+    /// sends the agent exploring instead of crossing. Tuned on
+    /// default-scenario seeds 1-40 (density 0.02) and 1-20 (0.04, 0.08).
+    pub(crate) fn at(self, (enterable, covered): (u32, u32)) -> u32 {
+        if self.scaling == RouteScaling::Fixed || enterable == 0 {
+            return self.base;
+        }
+        let uncovered = 1.0 - f64::from(covered) / f64::from(enterable);
+        let exponent = i32::try_from(self.exponent).unwrap_or(i32::MAX);
+        let g = (uncovered / (1.0 - SPARSE_COVERAGE))
+            .powi(exponent)
+            .min(1.0);
+        (f64::from(self.base) * g).round() as u32
+    }
 }
 
 /// An open-list entry as one integer, so that the heap compares one key:
@@ -345,6 +363,23 @@ impl Agent {
                     && self.reference_violations(c) > 0
             }
         }
+    }
+
+    /// Whether `c` lies inside the reference radius of an obstacle the
+    /// window shows (the whole metazone, not only the 9 x 9).
+    pub(crate) fn in_seen_radius(&self, w: &Window<'_>, c: Cell) -> bool {
+        let [r1, r2] = self.radii;
+        let r = r1.max(r2);
+        (-r..=r).any(|dy| {
+            (-r..=r).any(|dx| {
+                let o = Cell::new(c.x + dx, c.y + dy);
+                match w.obstacle(o) {
+                    Some(ObstacleType::Type1) => o.chebyshev(c) <= r1,
+                    Some(ObstacleType::Type2) => o.chebyshev(c) <= r2,
+                    None => false,
+                }
+            })
+        })
     }
 
     /// Obstacles of the 9 x 9 (collected for this decision) whose

@@ -3,7 +3,7 @@
 
 use peg_supervisor::{GameOptions, Observer, Outcome, play};
 use peg_world::rng::{Purpose, Role, Stream};
-use peg_world::scenario::{AgentRole, AgentSpec, Agents, Route};
+use peg_world::scenario::{AgentRole, AgentSpec, Agents, Approach, DecisionSettings, Route};
 use peg_world::{Cell, Level, Mode, Scenario, Terrain, build_terrain, reach};
 
 fn single(start: Cell, destination: Cell) -> Scenario {
@@ -227,4 +227,35 @@ fn evader_camouflage_changes_its_path() {
         differ, 3,
         "camouflage changed the game in {differ} of 3 seeds"
     );
+}
+
+/// `decision.approach` (docs/model.md, "Route penalty and approach"): on
+/// default-scenario seed 7 (a tuning seed) the agent that drops nothing
+/// near its destination steps into radii there, where the safest path has
+/// none; the default agent, which keeps dropping them unless the
+/// destination lies inside one, reaches it without.
+#[test]
+fn near_a_clear_destination_the_agent_keeps_out_of_radii() {
+    let play_with = |approach| {
+        let s = Scenario {
+            mode: Mode::Single,
+            seed: 7,
+            decision: DecisionSettings {
+                approach,
+                ..DecisionSettings::default()
+            },
+            ..Scenario::default()
+        };
+        let terrain = build_terrain(&s, "default").unwrap();
+        let r = play(&s, &terrain, "approach", &GameOptions::default(), &mut ())
+            .unwrap()
+            .result;
+        assert_eq!(r.outcome, Outcome::Reached, "{approach:?}");
+        r.agents.get(AgentRole::Rover).unwrap().reference_violations
+    };
+    let open = play_with(Approach::Open);
+    let radius = play_with(Approach::Radius);
+    println!("approach open: {open:?}, radius: {radius:?}");
+    assert!(open.chosen >= 1, "open: {open:?}");
+    assert_eq!(radius.total, 0, "radius: {radius:?}");
 }

@@ -232,6 +232,9 @@ pub struct DecisionSettings {
     /// Whether that penalty falls as the known ground fills with radii
     /// (`docs/model.md`, "Dense clutter").
     pub route_scaling: RouteScaling,
+    /// `route_scaling = "coverage"`: how steeply it falls, the power of
+    /// the uncovered share (`docs/model.md`, "Route penalty").
+    pub route_exponent: u32,
     /// `route = "memory"`: the utility pass 2 adds to the route's next
     /// cell when the agent has no intel on a pursuer; 0 turns it off.
     pub route_bonus: f64,
@@ -239,6 +242,23 @@ pub struct DecisionSettings {
     pub separation: SeparationWeights,
     /// Which pass-2 candidates inside a separation radius are dropped.
     pub avoid: Avoid,
+    /// Near the destination (in the 9 x 9): whether pass 2 still drops
+    /// candidates inside a radius (`docs/model.md`, "Approach").
+    pub approach: Approach,
+}
+
+/// What pass 2 drops for lying inside a radius once the destination is in
+/// the agent's 9 x 9 (`docs/model.md`, "Approach").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Approach {
+    /// Nothing: the destination may lie inside a radius, reached only
+    /// through radii (the agent before the change).
+    Open,
+    /// Nothing only when the destination does lie inside a radius of an
+    /// obstacle the window shows; else the same as everywhere.
+    #[default]
+    Radius,
 }
 
 /// How the separation map weighs overlapping circles (`docs/model.md`).
@@ -306,11 +326,13 @@ impl Default for DecisionSettings {
             wetting_cells: 23,
             high_delay: 6.5,
             route: Route::Memory,
-            route_penalty: 150,
+            route_penalty: 1200,
             route_scaling: RouteScaling::Coverage,
+            route_exponent: 4,
             route_bonus: 0.2,
             separation: SeparationWeights::Any,
             avoid: Avoid::Route,
+            approach: Approach::Radius,
         }
     }
 }

@@ -5,7 +5,7 @@
 use super::dstar::{DIAGONAL_COST, GO_COST, PENALTY, Planner, SEPARATION, SLOW_GO_COST};
 use super::*;
 use crate::observation::{Intel, StepKind};
-use crate::route::{RouteFinder, scaled_penalty};
+use crate::route::{Penalty, RouteFinder};
 use crate::window::Window;
 use peg_world::rng::{Purpose, Role, Stream};
 use peg_world::scenario::RouteScaling;
@@ -90,6 +90,20 @@ fn walk(p: &mut Player, t: &Terrain, start: Cell, dest: Cell, max: u32) -> Vec<C
         path.push(pos);
     }
     path
+}
+
+/// A penalty the clutter does not scale.
+fn fixed(base: u32) -> Penalty {
+    Penalty {
+        base,
+        scaling: RouteScaling::Fixed,
+        exponent: 1,
+    }
+}
+
+/// The fuzzy agent's default penalty curve.
+fn default_penalty() -> Penalty {
+    Penalty::of(&peg_world::scenario::DecisionSettings::default())
 }
 
 #[test]
@@ -326,9 +340,9 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
         let t = Terrain::from_layers(w, h, vec![0.5; n], regions, obst).unwrap();
         let v = t.view();
         let mut planner = Planner::default();
-        let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY, RouteScaling::Fixed);
+        let mut route = RouteFinder::with_costs([SEPARATION; 2], fixed(PENALTY));
         // The fuzzy agent's default: a penalty that the coverage scales.
-        let mut scaled = RouteFinder::with_costs([SEPARATION; 2], 150, RouteScaling::Coverage);
+        let mut scaled = RouteFinder::with_costs([SEPARATION; 2], default_penalty());
         let mut pos = start;
         let mut known = vec![false; n];
         for step in 0..200 {
@@ -393,7 +407,7 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
             }
             scaled.look(&win, None);
             assert_eq!(scaled.map.coverage(), counts, "seed {seed} at {pos}");
-            let p = scaled_penalty(150, RouteScaling::Coverage, counts);
+            let p = default_penalty().at(counts);
             penalties.insert(p);
             let scaled_costs = costs_at(p);
             let scaled_dist = dijkstra(&scaled_costs, w as i32, h as i32, dest, false);
@@ -646,7 +660,7 @@ fn the_route_waypoint_follows_a_least_cost_path_out_of_the_percept_zone() {
     }
     let t = Terrain::from_layers(w, h, vec![0.5; n], regions, vec![0; n]).unwrap();
     let mut planner = Planner::default();
-    let mut route = RouteFinder::with_costs([SEPARATION; 2], PENALTY, RouteScaling::Fixed);
+    let mut route = RouteFinder::with_costs([SEPARATION; 2], fixed(PENALTY));
     let mut pos = Cell::new(4, 2);
     let goal = Cell::new(30, 2);
     let mut steps = 0;
@@ -691,24 +705,21 @@ fn the_route_waypoint_follows_a_least_cost_path_out_of_the_percept_zone() {
 
 #[test]
 fn the_route_penalty_falls_only_past_sparse_coverage() {
-    let p = |scaling, enterable, covered| scaled_penalty(160, scaling, (enterable, covered));
-    assert_eq!(p(RouteScaling::Coverage, 0, 0), 160, "nothing known yet");
-    assert_eq!(
-        p(RouteScaling::Coverage, 100, 30),
-        160,
-        "sparse: the full penalty"
-    );
-    assert_eq!(
-        p(RouteScaling::Coverage, 100, 0),
-        160,
-        "never above the full penalty"
-    );
-    // A quarter uncovered: (0.25 / 0.7)^2 of the penalty.
-    assert_eq!(p(RouteScaling::Coverage, 100, 75), 20);
-    assert_eq!(
-        p(RouteScaling::Coverage, 100, 100),
-        0,
-        "all covered: no detour pays"
-    );
-    assert_eq!(p(RouteScaling::Fixed, 100, 75), 160);
+    let curve = |scaling, exponent| Penalty {
+        base: 160,
+        scaling,
+        exponent,
+    };
+    let p = |exponent, enterable, covered| {
+        curve(RouteScaling::Coverage, exponent).at((enterable, covered))
+    };
+    assert_eq!(p(2, 0, 0), 160, "nothing known yet");
+    assert_eq!(p(2, 100, 30), 160, "sparse: the full penalty");
+    assert_eq!(p(4, 100, 30), 160, "sparse: the full penalty");
+    assert_eq!(p(2, 100, 0), 160, "never above the full penalty");
+    // A quarter uncovered: (0.25 / 0.7)^k of the penalty.
+    assert_eq!(p(2, 100, 75), 20);
+    assert_eq!(p(4, 100, 75), 3);
+    assert_eq!(p(2, 100, 100), 0, "all covered: no detour pays");
+    assert_eq!(curve(RouteScaling::Fixed, 4).at((100, 75)), 160);
 }

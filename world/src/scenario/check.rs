@@ -183,6 +183,7 @@ impl Scenario {
                 f64::from(d.route_penalty),
                 10_000.0,
             ),
+            ("decision.route_exponent", f64::from(d.route_exponent), 8.0),
             (
                 "terrain.generator.clear_radius",
                 f64::from(g.clear_radius),

@@ -96,6 +96,10 @@ fn ranges_are_checked_with_field_names() {
             "`decision.route_penalty`: 10001 is out of range, expected 0..=10000",
         ),
         (
+            "[decision]\nroute_exponent = 9\n",
+            "`decision.route_exponent`: 9 is out of range, expected 0..=8",
+        ),
+        (
             "[decision]\nclutter_threshold = 226\n",
             "`decision.clutter_threshold`: 226 is out of range, expected 0..=225",
         ),
