@@ -451,7 +451,7 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
     assert!(fallback > 0, "no decision without a least-cost neighbour");
     assert!(waypoints > 100, "{waypoints} waypoints checked");
     assert!(
-        penalties.len() > 3 && penalties.contains(&150),
+        penalties.len() > 3 && penalties.contains(&default_penalty().base),
         "penalties searched at: {penalties:?}"
     );
 }
