@@ -13,6 +13,7 @@ use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::passes::PassInputs;
 use crate::perception::{Metazone, Percept, octant_bearing};
+use crate::phases::Phase;
 use crate::route::RouteFinder;
 use crate::state::{AgentState, Delta};
 use crate::window::{PERCEPT_RADIUS, Window};
@@ -23,7 +24,7 @@ use peg_world::scenario::{
     AgentRole, DecisionSettings, InputMode, LearningSettings, ObstacleTypes, Route, Scenario,
 };
 use peg_world::{Cell, Level, Move, ObstacleType};
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap, FxHashSet};
 
 /// Ties in utility closer than this are broken by the role's rule (`SPEC §6.4`).
 pub(crate) const TIE: f64 = 1e-9;
@@ -93,13 +94,16 @@ impl AgentConfig {
 /// What the agent remembers of its own past (`SPEC §3`: its own memory).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Memory {
-    /// Arrivals per cell (`SPEC §6.5`, infinite loop).
-    pub visits: HashMap<Cell, u32>,
+    /// Arrivals per cell (`SPEC §6.5`, infinite loop). Fx-hashed: every
+    /// decision looks up each cell of its 9 x 9 (wetting, the forbidden
+    /// mask), where SipHash cost about 2 µs a decision; nothing iterates
+    /// it in hash order (the state and the known map sort it).
+    pub visits: FxHashMap<Cell, u32>,
     /// The path from the start to here, for backtracking; a step back to
     /// the previous cell shortens it.
     pub trail: Vec<Cell>,
     /// Cells the agent marked no-go after wetting (`SPEC §6.5`).
-    pub own_no_go: HashSet<Cell>,
+    pub own_no_go: FxHashSet<Cell>,
     /// Backtracking out of the wetted window centred here.
     pub unwet: Option<Cell>,
     /// Where the agent was at its last decision.
@@ -111,9 +115,9 @@ impl Memory {
     /// not allocate (and copy) inside decisions.
     fn with_capacity() -> Memory {
         Memory {
-            visits: HashMap::with_capacity(4096),
+            visits: FxHashMap::with_capacity_and_hasher(4096, Default::default()),
             trail: Vec::with_capacity(4096),
-            own_no_go: HashSet::with_capacity(1024),
+            own_no_go: FxHashSet::with_capacity_and_hasher(1024, Default::default()),
             ..Memory::default()
         }
     }
@@ -257,6 +261,36 @@ pub struct Agent {
     pub(crate) route_rebuild: bool,
     /// The reference radius of obstacle types 1 and 2 for this agent.
     pub(crate) radii: [i32; 2],
+    /// Where the decisions' time goes, when asked (`crate::phases`).
+    pub(crate) clock: crate::phases::PhaseClock,
+}
+
+/// The rule one choice breaks ties by (`SPEC §6.4`), with what is the same
+/// for every cell it scores computed once.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Ties {
+    /// The evader that senses the pursuer: farthest from it.
+    AwayFrom(Cell),
+    /// The pursuer without a sighting: the smallest angle off the bearing
+    /// (the second field) from the agent's cell (the first) to its target.
+    Toward(Cell, f64),
+    /// Everyone else: nearest to the target.
+    Near(Cell),
+}
+
+impl Ties {
+    /// Lower is better among cells of equal utility.
+    #[inline]
+    pub(crate) fn cost(self, c: Cell) -> f64 {
+        match self {
+            Ties::AwayFrom(p) => -c.distance(p),
+            Ties::Toward(pos, target) => {
+                let d = crate::maps::bearing_from(pos, c) - target;
+                peg_world::geometry::wrap_degrees(d).abs()
+            }
+            Ties::Near(t) => c.distance(t),
+        }
+    }
 }
 
 /// The target of one decision and how ties are broken (`SPEC §6.4`).
@@ -296,6 +330,7 @@ impl Agent {
             route,
             route_rebuild: false,
             radii,
+            clock: crate::phases::PhaseClock::default(),
         }
     }
 
@@ -451,6 +486,17 @@ impl Agent {
         self.record = on;
     }
 
+    /// Times the phases of every decision from now on (`crate::phases`);
+    /// the decisions themselves do not change.
+    pub fn set_phase_timing(&mut self, on: bool) {
+        self.clock.set(on);
+    }
+
+    /// Nanoseconds per phase over the decisions timed so far.
+    pub fn phase_times(&self) -> crate::phases::PhaseTimes {
+        self.clock.times()
+    }
+
     /// The snapshot of the last decision, when recording.
     pub fn snapshot(&self) -> Option<&Snapshot> {
         self.snapshot.as_ref()
@@ -459,6 +505,7 @@ impl Agent {
     /// One OODA step (`SPEC §6`).
     pub fn decide(&mut self, obs: &Observation, w: &Window<'_>) -> Decision {
         let pos = obs.position;
+        self.clock.start();
         self.delta = Delta {
             arrived: pos,
             ..Delta::default()
@@ -478,7 +525,9 @@ impl Agent {
             self.here = self.learner.is_some().then(|| Self::thesis_state(pos, w));
             self.learn_arrival();
         }
+        self.clock.lap(Phase::Observe);
         let steer = self.route_aim(pos, aim, w);
+        self.clock.lap(Phase::Route);
         let decision = self.decide_step(pos, steer, obs, w);
         if radii && self.here.is_none() {
             self.here = Some(self.radii_state(pos));
@@ -495,6 +544,7 @@ impl Agent {
         self.delta.unwet = self.memory.unwet;
         self.delta.rng_pos = self.rng.word_pos();
         self.delta.pending = self.pending;
+        self.clock.lap(Phase::Learning);
         decision
     }
 
@@ -516,6 +566,7 @@ impl Agent {
         });
 
         self.collect_obstacles(w);
+        self.clock.lap(Phase::Wetting);
 
         let decision = if self.scratch.obstacles.is_empty() {
             self.greedy(pos, aim, w, snap.as_mut())
@@ -676,16 +727,14 @@ impl Agent {
         self.memory.visits(c) > self.cfg.decision.bad_visits
     }
 
-    /// Lower is better among cells of equal utility (`SPEC §6.4` ties).
-    pub(crate) fn tie_cost(&self, pos: Cell, c: Cell, aim: Aim) -> f64 {
+    /// How one choice among the cells around `pos` breaks ties
+    /// (`SPEC §6.4`).
+    pub(crate) fn ties(&self, pos: Cell, aim: Aim) -> Ties {
         match (self.cfg.role, aim.sensed) {
-            (AgentRole::Evader, Some(p)) => -c.distance(p),
-            (AgentRole::Pursuer, None) => {
-                // Nearest to the evader's direction.
-                let d = pos.bearing_to(c) - pos.bearing_to(aim.target);
-                peg_world::geometry::wrap_degrees(d).abs()
-            }
-            _ => c.distance(aim.target),
+            (AgentRole::Evader, Some(p)) => Ties::AwayFrom(p),
+            // Nearest to the evader's direction: its bearing, once a choice.
+            (AgentRole::Pursuer, None) => Ties::Toward(pos, pos.bearing_to(aim.target)),
+            _ => Ties::Near(aim.target),
         }
     }
 

@@ -20,6 +20,7 @@ pub mod network;
 pub mod observation;
 mod passes;
 pub mod perception;
+pub mod phases;
 pub mod policy;
 pub mod reference;
 pub mod route;

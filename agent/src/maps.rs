@@ -77,6 +77,23 @@ fn cell_bearings() -> &'static [CellBearing; CELLS] {
     })
 }
 
+/// The bearing from `pos` to `c`, [`Cell::bearing_to`] bit for bit, from a
+/// table when `c` lies in the 9 x 9 around `pos`: the pursuer's ties take
+/// one bearing per cell of the 9 x 9 each decision, an `atan2` each.
+#[inline]
+pub fn bearing_from(pos: Cell, c: Cell) -> f64 {
+    static TABLE: std::sync::OnceLock<[f64; CELLS]> = std::sync::OnceLock::new();
+    match index_of(pos, c) {
+        Some(i) => TABLE.get_or_init(|| {
+            std::array::from_fn(|i| {
+                let (dx, dy) = offset(i);
+                peg_world::geometry::bearing(f64::from(dx), f64::from(dy))
+            })
+        })[i],
+        None => pos.bearing_to(c),
+    }
+}
+
 /// Separation radius in cells (Chebyshev) from a separation output
 /// (`SPEC §6.2`): s <= 2.5 → 1, s <= 4.5 → 2, else 3.
 pub fn separation_radius(s: f64) -> i32 {
@@ -221,6 +238,22 @@ pub fn index_of(centre: Cell, c: Cell) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bearings_from_the_table_are_the_computed_ones_bit_for_bit() {
+        for pos in [Cell::new(0, 0), Cell::new(-7, 13), Cell::new(299, 5)] {
+            for dy in -6..=6 {
+                for dx in -6..=6 {
+                    let c = Cell::new(pos.x + dx, pos.y + dy);
+                    assert_eq!(
+                        bearing_from(pos, c).to_bits(),
+                        pos.bearing_to(c).to_bits(),
+                        "{pos} -> {c}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn index_and_offset_agree() {

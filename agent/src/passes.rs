@@ -13,6 +13,7 @@ use crate::maps::{self, CELLS, Map, Maps, PursuerMix};
 use crate::network::Network;
 use crate::observation::{Decision, Intel, Observation, StepKind};
 use crate::perception::{Inputs, Percept};
+use crate::phases::{Phase, PhaseClock};
 use crate::window::{PERCEPT_RADIUS, Window};
 use peg_world::scenario::{AgentRole, Approach, SeparationWeights};
 use peg_world::{Cell, Move, ObstacleType};
@@ -50,6 +51,7 @@ impl Agent {
                 let x = [inputs.direction(pos.bearing_to(p))];
                 let mut out = [0.0];
                 let r = self.net.system(5).evaluate(&x, &mut out);
+                self.clock.lap(Phase::Fis5);
                 (PursuerMix::Inside, r.fired(0).then_some(out[0]))
             }
             Intel::Octant { octant, .. } => {
@@ -60,6 +62,7 @@ impl Agent {
                 ];
                 let mut out = [0.0];
                 let r = self.net.system(4).evaluate(&x, &mut out);
+                self.clock.lap(Phase::Fis4);
                 (PursuerMix::Outside, r.fired(0).then_some(out[0]))
             }
         };
@@ -67,6 +70,7 @@ impl Agent {
             Some(phi) => {
                 let mut m = [0.0; CELLS];
                 maps::add_direction(&mut m, phi);
+                self.clock.lap(Phase::Maps);
                 (mix, Some(m))
             }
             None => (PursuerMix::None, None),
@@ -104,6 +108,7 @@ impl Agent {
                 target: aim.target,
             });
         }
+        let ties = self.ties(pos, aim);
         let mut best: Option<(f64, f64, Move)> = None;
         for m in Move::ALL {
             let n = pos.step(m);
@@ -117,7 +122,7 @@ impl Agent {
                     None => n.distance(aim.target),
                 }
             };
-            let tie = self.tie_cost(pos, n, aim);
+            let tie = ties.cost(n);
             let better = match best {
                 None => true,
                 Some((s, t, _)) => score < s - TIE || (score <= s + TIE && tie < t - TIE),
@@ -126,6 +131,7 @@ impl Agent {
                 best = Some((score, tie, m));
             }
         }
+        self.clock.lap(Phase::Choice);
         match best {
             Some((s, _, m)) if s < BAD_SCORE => Decision {
                 step: Some(m),
@@ -156,8 +162,10 @@ impl Agent {
         mut snap: Option<&mut Snapshot>,
     ) -> Decision {
         let view = self.pass_inputs(w);
+        self.clock.lap(Phase::Perception);
         let rule = view.rule;
         let forbidden = self.forbidden_mask(pos, w);
+        self.clock.lap(Phase::Choice);
         if let Some(s) = snap.as_deref_mut() {
             s.metarule = Some(rule);
         }
@@ -165,7 +173,9 @@ impl Agent {
         // Pass 1: the best cell of the 9 x 9 becomes the temporary destination.
         let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, &view, w);
         let fused1 = maps1.fuse(mix1, self.cfg.learning_tuning.map_weight);
+        self.clock.lap(Phase::Fusion);
         let temp = self.temp_destination(pos, aim, &fused1, &forbidden, w);
+        self.clock.lap(Phase::Choice);
         if let Some(s) = snap.as_deref_mut() {
             s.pass1 = Some(PassSnapshot {
                 maps: maps1,
@@ -199,7 +209,9 @@ impl Agent {
             }
             maps2.learning = Some(m);
         }
+        self.clock.lap(Phase::Learning);
         let fused2 = maps2.fuse(mix2, self.cfg.learning_tuning.map_weight);
+        self.clock.lap(Phase::Fusion);
         // Probe: pass 2's fused map without the learning map.
         let probe_plain = (self.probe.is_some() && maps2.learning.is_some()).then(|| {
             let plain = Maps {
@@ -223,6 +235,7 @@ impl Agent {
             });
         }
         let best = self.pass2_choice(pos, aim2, &fused2, mix2, obs, w);
+        self.clock.lap(Phase::Choice);
         if let Some(plain) = probe_plain {
             let without = self.pass2_choice(pos, aim2, &plain, mix2, obs, w);
             let tied = without.is_some_and(|m| {
@@ -255,12 +268,13 @@ impl Agent {
         forbidden: &[bool; CELLS],
         w: &Window<'_>,
     ) -> Option<Cell> {
+        let ties = self.ties(pos, aim);
         let mut temp: Option<(f64, f64, Cell)> = None;
         for (i, c) in w.cells(PERCEPT_RADIUS).enumerate() {
             if forbidden[i] {
                 continue;
             }
-            let (u, t) = (fused1[i], self.tie_cost(pos, c, aim));
+            let (u, t) = (fused1[i], ties.cost(c));
             if temp.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
                 temp = Some((u, t, c));
             }
@@ -308,6 +322,7 @@ impl Agent {
         let eligible =
             |c: &Cell| open(c) && (all_bad || !self.bad(*c)) && (all_unsafe || !unsafe_(c));
         let vetoed = self.learned_veto(pos, &eligible);
+        let ties = self.ties(pos, aim2);
         let mut best: Option<(f64, f64, Move)> = None;
         for m in Move::ALL {
             let c = pos.step(m);
@@ -320,7 +335,7 @@ impl Agent {
             } else {
                 0.0
             };
-            let (u, t) = (fused2[i] + bonus, self.tie_cost(pos, c, aim2));
+            let (u, t) = (fused2[i] + bonus, ties.cost(c));
             if best.is_none_or(|(bu, bt, _)| u > bu + TIE || (u >= bu - TIE && t < bt - TIE)) {
                 best = Some((u, t, m));
             }
@@ -368,6 +383,7 @@ impl Agent {
     ) -> (Maps, PursuerMix) {
         self.fire_systems(pos, target, view, w);
         let mut result = self.build_maps(pos, &view.heights, w);
+        self.clock.lap(Phase::Maps);
         let (mix, prob) = self.probability(pos, target, opponent);
         result.probability = prob;
         (result, mix)
@@ -384,6 +400,7 @@ impl Agent {
             target_bearing: pos.bearing_to(target),
             view,
             w,
+            clock: &self.clock,
         };
         let mut inputs = Inputs {
             mode: self.cfg.inputs,
@@ -447,6 +464,7 @@ struct Firing<'a> {
     target_bearing: f64,
     view: &'a PassInputs,
     w: &'a Window<'a>,
+    clock: &'a PhaseClock,
 }
 
 impl Firing<'_> {
@@ -477,6 +495,7 @@ impl Firing<'_> {
             ];
             let mut y = [0.0; 3];
             let r = self.net.system(1).evaluate(&x, &mut y);
+            self.clock.lap(Phase::fis(1));
             if r.fired(0) {
                 o.climb = Some(y[0]);
             }
@@ -497,6 +516,7 @@ impl Firing<'_> {
             ];
             let mut y = [0.0; 3];
             let r = self.net.system(2).evaluate(&x, &mut y);
+            self.clock.lap(Phase::fis(2));
             if r.fired(0) {
                 seps[nsep] = y[0];
                 nsep += 1;
@@ -514,6 +534,7 @@ impl Firing<'_> {
             ];
             let mut y = [0.0; 3];
             let r = self.net.system(3).evaluate(&x, &mut y);
+            self.clock.lap(Phase::fis(3));
             if r.fired(0) {
                 seps[nsep] = y[0];
                 nsep += 1;

@@ -6,7 +6,7 @@ use crate::fuzzy::systems;
 use crate::window::{METAZONE_RADIUS, PERCEPT_RADIUS, Window};
 use peg_world::rng::Stream;
 use peg_world::scenario::InputMode;
-use peg_world::{Cell, Level, ObstacleType, Region};
+use peg_world::{Cell, Level};
 
 /// Region trafficability (`SPEC §4.1`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,30 +52,13 @@ pub struct Metazone {
 
 impl Metazone {
     pub fn observe(w: &Window<'_>, clutter_threshold: u32) -> Metazone {
-        let (mut go, mut slow, mut no_go, mut low, mut on_grid, mut t1, mut t2) =
-            (0, 0, 0, 0, 0, 0, 0);
-        for c in w.cells(METAZONE_RADIUS) {
-            match w.region(c) {
-                Region::Go => go += 1,
-                Region::SlowGo => slow += 1,
-                Region::NoGo => no_go += 1,
-            }
-            if w.on_grid(c) {
-                on_grid += 1;
-                low += u32::from(w.height(c) < 0.3);
-            }
-            match w.obstacle(c) {
-                Some(ObstacleType::Type1) => t1 += 1,
-                Some(ObstacleType::Type2) => t2 += 1,
-                None => {}
-            }
-        }
+        let n = w.counts(METAZONE_RADIUS);
         Metazone {
-            clutter_high: t1 + t2 > clutter_threshold,
-            traffic: Traffic::classify(go, slow, no_go),
-            low_peaks_high: 2 * low > on_grid,
-            type1: t1,
-            type2: t2,
+            clutter_high: n.type1 + n.type2 > clutter_threshold,
+            traffic: Traffic::classify(n.go, n.slow_go, n.no_go),
+            low_peaks_high: 2 * n.low > n.on_grid,
+            type1: n.type1,
+            type2: n.type2,
         }
     }
 
@@ -112,15 +95,8 @@ pub struct Percept {
 
 impl Percept {
     pub fn observe(w: &Window<'_>) -> Percept {
-        let (mut go, mut slow, mut no_go, mut n) = (0, 0, 0, 0);
-        for c in w.cells(PERCEPT_RADIUS) {
-            match w.region(c) {
-                Region::Go => go += 1,
-                Region::SlowGo => slow += 1,
-                Region::NoGo => no_go += 1,
-            }
-            n += u32::from(w.obstacle(c).is_some());
-        }
+        let counts = w.counts(PERCEPT_RADIUS);
+        let n = counts.type1 + counts.type2;
         let clutter = if n >= 5 {
             2
         } else if n >= 3 {
@@ -130,7 +106,7 @@ impl Percept {
         };
         Percept {
             clutter,
-            traffic: Traffic::classify(go, slow, no_go),
+            traffic: Traffic::classify(counts.go, counts.slow_go, counts.no_go),
         }
     }
 }

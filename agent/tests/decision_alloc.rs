@@ -256,3 +256,38 @@ fn the_baseline_policies_allocate_only_when_their_memory_grows() {
         rover_walk(Mode::Single, policy.name(), policy);
     }
 }
+
+/// The phase clock (`peg_agent::phases`) times the decisions without
+/// changing one or allocating: a timed rover walks as the untimed one.
+#[test]
+fn timing_the_phases_changes_no_decision_and_allocates_nothing() {
+    let (s, t) = setup(Mode::Single);
+    let view = t.view();
+    let a = s.game_agents().unwrap()[0];
+    let (mut plain, mut timed) = (agent(&s, AgentRole::Rover), agent(&s, AgentRole::Rover));
+    timed.set_phase_timing(true);
+    let (mut pos, mut tally) = (a.start, Tally::default());
+    for i in 0..600 {
+        if Some(pos) == a.destination {
+            break;
+        }
+        let obs = Observation {
+            tick: i as u32,
+            position: pos,
+            destination: a.destination,
+            opponent: Intel::None,
+        };
+        let w = Window::new(view, pos);
+        let want = plain.decide(&obs, &w);
+        let (d, n, bytes) = counted(&mut timed, &obs, &w);
+        assert_eq!(d, want, "decision {i}");
+        tally.add(i, &d, n, bytes, timed.memory());
+        let Some(m) = d.step else { break };
+        pos = pos.step(m);
+    }
+    tally.check("timed rover");
+    let times = timed.phase_times();
+    assert!(times.iter().all(|&ns| ns < u64::MAX / 2), "{times:?}");
+    assert!(times[peg_agent::phases::Phase::Route as usize] > 0, "{times:?}");
+    assert_eq!(plain.phase_times(), [0; peg_agent::phases::Phase::ALL.len()]);
+}

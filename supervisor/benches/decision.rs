@@ -21,6 +21,9 @@
 //!    as if they had made its moves. The row `first-spec` is the fuzzy
 //!    agent with peg's first specification's `[decision]` settings (no
 //!    route, no avoidance): what the route's cost is measured against.
+//!    Then the fuzzy agent's decisions split into their phases (observe,
+//!    route, perception, each system, maps, fusion, choice, learning:
+//!    `peg_agent::phases`), with the agent's phase clock on.
 //! 4. Criterion then measures the mean decision time per role on the same
 //!    replays (one criterion iteration = one decision; the fresh agent
 //!    built at the start of each replay is not timed), and per policy and
@@ -33,6 +36,7 @@ use criterion::Criterion;
 use hdrhistogram::Histogram;
 use peg_agent::maps;
 use peg_agent::perception::{Metazone, Percept};
+use peg_agent::phases::Phase;
 use peg_agent::window::PERCEPT_RADIUS;
 use peg_agent::{
     Agent, AgentConfig, Decision, Network, Observation, Player, Policy, StepKind, Window,
@@ -383,6 +387,50 @@ fn per_call(n: u32, mut f: impl FnMut(u32)) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Where the fuzzy agent's decisions spend their time, per role: each
+/// run replayed `reps` times with the agent's phase clock on
+/// (`peg_agent::phases`), the mean per decision of each phase and its
+/// share. The clock's own laps (some 15 `Instant::now` a decision) are in
+/// the figures; the tables above are timed with it off.
+fn phases(games: &[Game], reps: usize) {
+    println!("phases of a fuzzy decision (mean per decision over {reps} replays, clock on):");
+    print!("{:<9}", "role");
+    for p in Phase::ALL {
+        print!("{:>9}", p.name());
+    }
+    println!("{:>9}", "sum µs");
+    for role in ROLES {
+        let (mut sum, mut decisions) = ([0u64; Phase::ALL.len()], 0u64);
+        for g in games {
+            let view = g.terrain.view();
+            for run in g.runs.iter().filter(|r| r.cfg.role == role) {
+                for _ in 0..reps {
+                    let net = Network::load(&run.fis).expect("shipped systems load");
+                    let mut agent = Agent::new(run.cfg.clone(), net);
+                    agent.set_phase_timing(true);
+                    for obs in &run.obs {
+                        black_box(agent.decide(obs, &Window::new(view, obs.position)));
+                    }
+                    for (s, t) in sum.iter_mut().zip(agent.phase_times()) {
+                        *s += t;
+                    }
+                    decisions += run.obs.len() as u64;
+                }
+            }
+        }
+        if decisions == 0 {
+            continue;
+        }
+        let per = |ns: u64| ns as f64 / decisions as f64 / 1000.0;
+        print!("{:<9}", role.name());
+        for ns in sum {
+            print!("{:>9.2}", per(ns));
+        }
+        println!("{:>9.2}", per(sum.iter().sum()));
+    }
+    println!();
+}
+
 /// What the parts of a decision cost, to see where a fuzzy decision's
 /// time goes (per obstacle and pass: up to three systems and the maps).
 fn parts(games: &[Game]) {
@@ -511,6 +559,7 @@ fn main() {
     eprintln!("recorded {} games in {:?}", games.len(), started.elapsed());
     table(&games, reps);
     policies(&games, reps);
+    phases(&games, reps);
     parts(&games);
     if std::env::var_os("PEG_BENCH_TABLE_ONLY").is_some() {
         return;
