@@ -175,12 +175,27 @@ fn a_learning_rover_allocates_only_when_its_memory_grows() {
 /// A rover of `policy` walks the default scenario along its own moves.
 fn rover_walk(mode: Mode, what: &str, policy: Policy) {
     let (s, t) = setup(mode);
-    let view = t.view();
-    let a = s.game_agents().unwrap()[0];
     let cfg = AgentConfig::from_scenario(&s, AgentRole::Rover).expect("agent plays");
     let mut rover = Player::new(policy, cfg, Network::load(&s.fis).expect("shipped systems"));
-    let mut pos = a.start;
     let mut tally = Tally::default();
+    walk(&s, &t, |i, obs, w| {
+        let (d, n, bytes) = counted_with(|| rover.decide(obs, w));
+        tally.add(i, &d, n, bytes, rover.memory());
+        d
+    });
+    tally.check(what);
+}
+
+/// The rover's walk of the default scenario along the moves `decide`
+/// gives (at most 600), each checked enterable.
+fn walk(
+    s: &Scenario,
+    t: &Terrain,
+    mut decide: impl FnMut(usize, &Observation, &Window) -> Decision,
+) {
+    let view = t.view();
+    let a = s.game_agents().unwrap()[0];
+    let mut pos = a.start;
     for i in 0..600 {
         if Some(pos) == a.destination {
             break;
@@ -191,14 +206,11 @@ fn rover_walk(mode: Mode, what: &str, policy: Policy) {
             destination: a.destination,
             opponent: Intel::None,
         };
-        let w = Window::new(view, pos);
-        let (d, n, bytes) = counted_with(|| rover.decide(&obs, &w));
-        tally.add(i, &d, n, bytes, rover.memory());
+        let d = decide(i, &obs, &Window::new(view, pos));
         let Some(m) = d.step else { break };
         pos = pos.step(m);
         assert!(view.is_enterable(pos), "decision {i} moved onto {pos}");
     }
-    tally.check(what);
 }
 
 /// Evader and pursuer step together, each told of the other as the
@@ -262,32 +274,25 @@ fn the_baseline_policies_allocate_only_when_their_memory_grows() {
 #[test]
 fn timing_the_phases_changes_no_decision_and_allocates_nothing() {
     let (s, t) = setup(Mode::Single);
-    let view = t.view();
-    let a = s.game_agents().unwrap()[0];
     let (mut plain, mut timed) = (agent(&s, AgentRole::Rover), agent(&s, AgentRole::Rover));
     timed.set_phase_timing(true);
-    let (mut pos, mut tally) = (a.start, Tally::default());
-    for i in 0..600 {
-        if Some(pos) == a.destination {
-            break;
-        }
-        let obs = Observation {
-            tick: i as u32,
-            position: pos,
-            destination: a.destination,
-            opponent: Intel::None,
-        };
-        let w = Window::new(view, pos);
-        let want = plain.decide(&obs, &w);
-        let (d, n, bytes) = counted(&mut timed, &obs, &w);
+    let mut tally = Tally::default();
+    walk(&s, &t, |i, obs, w| {
+        let want = plain.decide(obs, w);
+        let (d, n, bytes) = counted(&mut timed, obs, w);
         assert_eq!(d, want, "decision {i}");
         tally.add(i, &d, n, bytes, timed.memory());
-        let Some(m) = d.step else { break };
-        pos = pos.step(m);
-    }
+        d
+    });
     tally.check("timed rover");
     let times = timed.phase_times();
     assert!(times.iter().all(|&ns| ns < u64::MAX / 2), "{times:?}");
-    assert!(times[peg_agent::phases::Phase::Route as usize] > 0, "{times:?}");
-    assert_eq!(plain.phase_times(), [0; peg_agent::phases::Phase::ALL.len()]);
+    assert!(
+        times[peg_agent::phases::Phase::Route as usize] > 0,
+        "{times:?}"
+    );
+    assert_eq!(
+        plain.phase_times(),
+        [0; peg_agent::phases::Phase::ALL.len()]
+    );
 }
