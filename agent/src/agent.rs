@@ -265,34 +265,6 @@ pub struct Agent {
     pub(crate) clock: crate::phases::PhaseClock,
 }
 
-/// The rule one choice breaks ties by (`SPEC §6.4`), with what is the same
-/// for every cell it scores computed once.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Ties {
-    /// The evader that senses the pursuer: farthest from it.
-    AwayFrom(Cell),
-    /// The pursuer without a sighting: the smallest angle off the bearing
-    /// (the second field) from the agent's cell (the first) to its target.
-    Toward(Cell, f64),
-    /// Everyone else: nearest to the target.
-    Near(Cell),
-}
-
-impl Ties {
-    /// Lower is better among cells of equal utility.
-    #[inline]
-    pub(crate) fn cost(self, c: Cell) -> f64 {
-        match self {
-            Ties::AwayFrom(p) => -c.distance(p),
-            Ties::Toward(pos, target) => {
-                let d = crate::maps::bearing_from(pos, c) - target;
-                peg_world::geometry::wrap_degrees(d).abs()
-            }
-            Ties::Near(t) => c.distance(t),
-        }
-    }
-}
-
 /// The target of one decision and how ties are broken (`SPEC §6.4`).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Aim {
@@ -725,17 +697,6 @@ impl Agent {
 
     pub(crate) fn bad(&self, c: Cell) -> bool {
         self.memory.visits(c) > self.cfg.decision.bad_visits
-    }
-
-    /// How one choice among the cells around `pos` breaks ties
-    /// (`SPEC §6.4`).
-    pub(crate) fn ties(&self, pos: Cell, aim: Aim) -> Ties {
-        match (self.cfg.role, aim.sensed) {
-            (AgentRole::Evader, Some(p)) => Ties::AwayFrom(p),
-            // Nearest to the evader's direction: its bearing, once a choice.
-            (AgentRole::Pursuer, None) => Ties::Toward(pos, pos.bearing_to(aim.target)),
-            _ => Ties::Near(aim.target),
-        }
     }
 
     /// `SPEC §6.5` wetting. Returns the step back while escaping.
