@@ -368,12 +368,40 @@ struct GameText {
     /// of a later game); `None`: the terrain's copy.
     file: Option<String>,
     networks: Option<(peg_world::scenario::FisSettings, Network)>,
+    preload: Preload,
+}
+
+/// The five systems of the default `[fis]`, loaded on a thread while the
+/// process creates its node and waits for the terrain: the load (some
+/// 2.5 ms of parsing and compiling the `.fis` files) needs nothing from
+/// the game, and most games use the default systems. A game with other
+/// `[fis]` settings loads its own; either way the systems are the same
+/// as loaded in line, so no game changes.
+pub(crate) struct Preload(Option<std::thread::JoinHandle<Option<Network>>>);
+
+impl Preload {
+    pub(crate) fn start() -> Preload {
+        let load = || Network::load(&peg_world::scenario::FisSettings::default()).ok();
+        Preload(
+            std::thread::Builder::new()
+                .name("peg-agent-fis".into())
+                .spawn(load)
+                .ok(),
+        )
+    }
+
+    /// The preloaded systems and their settings, once; `None` when the
+    /// load failed (the game's own load then says why).
+    fn take(&mut self) -> Option<(peg_world::scenario::FisSettings, Network)> {
+        let net = self.0.take()?.join().ok().flatten()?;
+        Some((peg_world::scenario::FisSettings::default(), net))
+    }
 }
 
 impl GameText {
     /// The first game's: a restarted process of a later game reads the
     /// folder's file, which the supervisor wrote before that game.
-    fn first(args: &Args, dir: &Path) -> Result<GameText> {
+    fn first(args: &Args, dir: &Path, preload: Preload) -> Result<GameText> {
         let file = dir.join(shm::GAME_FILE);
         let file = match args.resume && file.exists() {
             true => Some(read_game_file(&file)?),
@@ -382,6 +410,7 @@ impl GameText {
         Ok(GameText {
             file,
             networks: None,
+            preload,
         })
     }
 
@@ -394,6 +423,9 @@ impl GameText {
     /// The agent of this game ([`build`] of its scenario text).
     fn build(&mut self, terrain_copy: &str, args: &Args) -> Result<(Player, Option<Rates>)> {
         let text = self.file.as_deref().unwrap_or(terrain_copy);
+        if self.networks.is_none() {
+            self.networks = self.preload.take();
+        }
         build(text, args, &mut self.networks)
     }
 }

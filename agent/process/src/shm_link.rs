@@ -3,7 +3,9 @@
 //! and opens its role's services: `obs/<role>` in, `move/<role>` out, the
 //! value services (learning modes) and `restore/<role>` (a restart).
 
-use super::{Args, Bytes, GameText, Link, Received, Served, attach_agent, serve, serve_next};
+use super::{
+    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
+};
 use anyhow::{Context, Result, bail};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -115,6 +117,7 @@ impl Link for ShmLink {
 
 pub fn run(args: &Args) -> Result<()> {
     let role = args.role.name();
+    let preload = Preload::start();
     let domain = Domain::new(&args.game)?;
     let attach_deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
 
@@ -130,7 +133,7 @@ pub fn run(args: &Args) -> Result<()> {
         return Ok(());
     };
     let dir = domain.root();
-    let mut game = GameText::first(args, dir)?;
+    let mut game = GameText::first(args, dir, preload)?;
     let (view, agent, rates, attach) = attach_agent(
         sample.user_header(),
         shm::terrain_bytes(sample.payload()),

@@ -6,7 +6,9 @@
 //! continue from; then observations, each answered with a MOVE. Messages
 //! are `peg_protocol::uds` frames.
 
-use super::{Args, Bytes, GameText, Link, Received, Served, attach_agent, serve, serve_next};
+use super::{
+    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
+};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
 use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
@@ -117,6 +119,7 @@ fn serve_uds(args: &Args) -> Result<()> {
         .context("--transport uds needs --socket PATH")?;
     let timeout = Duration::from_millis(args.attach_timeout_ms);
     let attach_deadline = Instant::now() + timeout;
+    let preload = Preload::start();
 
     // Attach. Its time is the agent's own work: the connect, then from the
     // terrain header's arrival (the supervisor started sending) to the view
@@ -128,7 +131,7 @@ fn serve_uds(args: &Args) -> Result<()> {
     let setup = attach_started.elapsed();
     let (mut header, mut buf, arrived) = receive_terrain(&mut link, attach_deadline, timeout)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut game = GameText::first(args, &dir)?;
+    let mut game = GameText::first(args, &dir, preload)?;
     let (view, agent, rates, attach) = attach_agent(
         &header,
         buf.bytes(),
