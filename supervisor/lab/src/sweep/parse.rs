@@ -29,6 +29,22 @@ struct RawSweep {
     list: Vec<KeyTable>,
 }
 
+/// Where the keys of a scenario table written at the top of a sweep file
+/// (`[learning]`, `[decision]`: the commonest wrong turn, as a scenario
+/// file has them there) go instead; `None` when the file has no such
+/// table or is not TOML at all.
+fn scenario_table_hint(text: &str) -> Option<String> {
+    let table: toml::Table = toml::from_str(text).ok()?;
+    let (name, inner) = table
+        .iter()
+        .find(|(k, v)| v.is_table() && !matches!(k.as_str(), "set" | "grid" | "seeds"))?;
+    let key = inner.as_table()?.keys().next()?;
+    Some(format!(
+        "a scenario setting goes under [set] (one value) or [grid] (the values to sweep) \
+         as a quoted dotted key, e.g. [set] \"{name}.{key}\" = ..."
+    ))
+}
+
 /// `seeds` at `line`: a seed, a list of seeds or `{ from = A, to = B }`.
 fn seeds_of(file: &str, line: usize, v: &toml::Value) -> Result<Vec<u64>, SweepError> {
     let seeds = match v {
@@ -148,9 +164,15 @@ impl Sweep {
         dir: &Path,
         dem: Option<&Path>,
     ) -> Result<Sweep, SweepError> {
-        let raw: RawSweep = toml::from_str(text).map_err(|e| SweepError::Toml {
-            file: file.to_string(),
-            message: e.to_string().trim_end().to_string(),
+        let raw: RawSweep = toml::from_str(text).map_err(|e| {
+            let mut message = e.to_string().trim_end().to_string();
+            if let Some(hint) = scenario_table_hint(text) {
+                message = format!("{message}\n{hint}");
+            }
+            SweepError::Toml {
+                file: file.to_string(),
+                message,
+            }
         })?;
         let base = Base::resolve(text, file, dir, raw.scenario.as_ref(), raw.preset.as_ref())?;
         let runs = runs_of(text, file, raw.runs.as_ref())?;

@@ -110,6 +110,11 @@ fn bad_values_name_the_line_and_the_key() {
     assert!(e.contains("armor"), "{e}");
     let e = err("seedz = 3\n");
     assert!(e.contains("seedz") && e.contains("line 1"), "{e}");
+    assert!(!e.contains("[set]"), "no table, no hint: {e}");
+    // A scenario's table at the top: the message says where its keys go.
+    let e = err("preset = \"sim5\"\n[learning]\nalpha = 0.2\n");
+    assert!(e.contains("`learning`") && e.contains("line 2"), "{e}");
+    assert!(e.contains("[set] \"learning.alpha\" = ..."), "{e}");
     let e = err("\n\nseeds = { from = 5, to = 1 }\n");
     assert!(e.starts_with("sweep.toml:3: `seeds`"), "{e}");
     let e = err("[grid]\nmax_ticks = 5\n");
