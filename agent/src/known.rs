@@ -322,6 +322,11 @@ impl KnownMap {
         (self.enterable, self.covered)
     }
 
+    /// The penalty per covering radius.
+    pub(crate) fn penalty(&self) -> u32 {
+        self.penalty
+    }
+
     /// The penalty per covering radius of the searches to come.
     pub(crate) fn set_penalty(&mut self, penalty: u32) {
         self.penalty = penalty;

@@ -4,7 +4,7 @@
 //! `greedy` agent is the same game in process and one process per role,
 //! whether the scenario names the policy or `peg-agent --policy` does, in
 //! the learning modes too; and a crashed `dstar` agent resumes from its
-//! state as if nothing had happened.
+//! state as if nothing had happened, over either of its costs.
 
 use peg_supervisor::{GameOptions, Outcome, play};
 use peg_tests::{agent_cmd, assert_clean, comparable, game_id, json, peg};
@@ -204,12 +204,24 @@ fn peg_agent_policy_overrides_the_scenario() {
 
 #[test]
 fn a_crashed_dstar_agent_resumes_the_same_game() {
+    // With the stand-in costs and with the fuzzy agent's route costs,
+    // whose penalty changes with the coverage of the known map.
+    let dstar = "[agents.evader]\npolicy = \"dstar\"\n[agents.pursuer]\npolicy = \"dstar\"\n";
+    let hashes: Vec<Value> = [
+        ("near", ""),
+        ("route", "[decision]\ndstar_costs = \"route\"\n"),
+    ]
+    .into_iter()
+    .map(|(name, costs)| crashed_dstar_agents_resume(&format!("{dstar}{costs}"), name))
+    .collect();
+    assert_ne!(hashes[0], hashes[1], "the costs change the game");
+}
+
+/// A game of `scenario` with a crash of each agent in turn, against the
+/// uncrashed game, whose trajectory hash it returns.
+fn crashed_dstar_agents_resume(scenario: &str, name: &str) -> Value {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("dstar.toml"),
-        "[agents.evader]\npolicy = \"dstar\"\n[agents.pursuer]\npolicy = \"dstar\"\n",
-    )
-    .unwrap();
+    std::fs::write(dir.path().join("dstar.toml"), scenario).unwrap();
     let twin = json(
         &peg(
             &["run", "dstar.toml", "--json", "--seed", "2", "--in-process"],
@@ -219,7 +231,7 @@ fn a_crashed_dstar_agent_resumes_the_same_game() {
     );
     let ticks = twin["ticks"].as_u64().unwrap();
     for (role, tick) in [("pursuer", ticks / 3), ("evader", 2 * ticks / 3)] {
-        let id = game_id(&format!("crash-{role}"));
+        let id = game_id(&format!("crash-{name}-{role}"));
         let cmd = agent_cmd(&format!("--crash-at-tick {}", tick.max(1)));
         let flag = format!("--{role}-cmd");
         let crashed = json(
@@ -248,7 +260,8 @@ fn a_crashed_dstar_agent_resumes_the_same_game() {
         assert_eq!(
             comparable(crashed),
             comparable(twin.clone()),
-            "{role} crashed at tick {tick}"
+            "{name}: {role} crashed at tick {tick}"
         );
     }
+    twin["trajectory_hash"].clone()
 }

@@ -4,7 +4,10 @@
 //! agent's known map (`crate::known`, with its costs: obstacles cost
 //! [`PENALTY`] more within Chebyshev [`SEPARATION`], the planner's stand-in
 //! for the separation radii of `SPEC §6.2`, which it cannot know before it
-//! is there).
+//! is there); or, with `decision.dstar_costs = "route"`, over the fuzzy
+//! agent's route costs (`crate::route`: the reference radii, the route's
+//! penalty scaled by the coverage of the known map), the replanner to
+//! hold that agent against.
 //!
 //! Restarts (`docs/processes.md`, "Restarts"): a restored agent rebuilds
 //! the known map from its `AgentState`. The move is then a pure function of
@@ -22,7 +25,9 @@ use crate::known::{BLOCKED, INF, KnownMap, heuristic};
 pub use crate::known::{DIAGONAL_COST, GO_COST, PENALTY, SEPARATION, SLOW_GO_COST};
 use crate::network::Network;
 use crate::observation::{Decision, Observation, StepKind};
+use crate::route::Penalty;
 use crate::window::Window;
+use peg_world::scenario::DstarCosts;
 use peg_world::{Cell, Move};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -56,6 +61,9 @@ pub(crate) struct Planner {
     goal: Option<Cell>,
     /// The agent's cell at the last search (D* Lite's `s_last`).
     last: Cell,
+    /// `decision.dstar_costs = "route"`: the route's penalty curve, which
+    /// sets the map's penalty from its coverage at every look.
+    scaling: Option<Penalty>,
 }
 
 impl Default for Planner {
@@ -72,11 +80,23 @@ impl Default for Planner {
             km: 0,
             goal: None,
             last: Cell::new(0, 0),
+            scaling: None,
         }
     }
 }
 
 impl Planner {
+    /// A planner over the fuzzy agent's route costs: obstacles of type 1
+    /// and 2 get the separation radii `radii`, each covering radius costs
+    /// what `penalty` gives for the known map's coverage.
+    pub(crate) fn with_costs(radii: [i32; 2], penalty: Penalty) -> Planner {
+        Planner {
+            map: KnownMap::with_costs(radii, penalty.base),
+            scaling: Some(penalty),
+            ..Planner::default()
+        }
+    }
+
     /// Allocates the arrays for the window's grid (once) and adds its
     /// metazone to the known map, or rebuilds the known map from `memory`
     /// (after a restore).
@@ -90,12 +110,22 @@ impl Planner {
                 stamp: vec![0; n],
                 version: vec![0; n],
                 open: BinaryHeap::with_capacity(OPEN_CAPACITY),
+                scaling: self.scaling,
                 ..Planner::default()
             };
         }
         if rebuild.is_some() {
             // A rebuilt map invalidates the search.
             self.goal = None;
+        }
+        if let Some(curve) = self.scaling {
+            let p = curve.at(self.map.coverage());
+            if p != self.map.penalty() {
+                // Every covered cell's cost changed: a new search, so the
+                // move stays a function of the known map alone.
+                self.map.set_penalty(p);
+                self.goal = None;
+            }
         }
     }
 
@@ -439,9 +469,16 @@ pub struct Dstar {
 
 impl Dstar {
     pub fn new(cfg: AgentConfig, net: Network) -> Dstar {
+        let planner = match cfg.decision.dstar_costs {
+            DstarCosts::Near => Box::default(),
+            DstarCosts::Route => Box::new(Planner::with_costs(
+                crate::reference::radii_for(&cfg, &net),
+                Penalty::of(&cfg.decision),
+            )),
+        };
         Dstar {
             agent: Agent::new(cfg, net),
-            planner: Box::default(),
+            planner,
             rebuild: false,
         }
     }

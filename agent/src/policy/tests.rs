@@ -8,8 +8,8 @@ use crate::observation::{Intel, StepKind};
 use crate::route::{Penalty, RouteFinder};
 use crate::window::Window;
 use peg_world::rng::{Purpose, Role, Stream};
-use peg_world::scenario::RouteScaling;
 use peg_world::scenario::{AgentSpec, Agents, FisSettings};
+use peg_world::scenario::{DstarCosts, RouteScaling};
 use peg_world::{Cell, Mode, Move, Terrain, build_terrain};
 use std::sync::OnceLock;
 
@@ -44,11 +44,26 @@ fn scenario(role: AgentRole, policy: Policy) -> Scenario {
 }
 
 fn player(role: AgentRole, policy: Policy) -> Player {
-    let s = scenario(role, policy);
+    player_with(role, policy, DstarCosts::Near)
+}
+
+/// [`player`] with the `dstar` policy's costs set to `costs`.
+fn player_with(role: AgentRole, policy: Policy, costs: DstarCosts) -> Player {
+    let mut s = scenario(role, policy);
+    s.decision.dstar_costs = costs;
     assert_eq!(Player::scenario_policy(&s, role), Some(policy));
     let cfg = AgentConfig::from_scenario(&s, role).expect("the role plays");
     Player::new(policy, cfg, network())
 }
+
+/// The players the restart tests run: every policy, and `dstar` over the
+/// fuzzy agent's route costs too.
+const PLAYERS: [(Policy, DstarCosts); 4] = [
+    (Policy::Dstar, DstarCosts::Near),
+    (Policy::Dstar, DstarCosts::Route),
+    (Policy::Greedy, DstarCosts::Near),
+    (Policy::Fuzzy, DstarCosts::Near),
+];
 
 /// A `w x h` go terrain, heights 0.5, with the given no-go cells and
 /// type-1 obstacles.
@@ -340,6 +355,7 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
         let t = Terrain::from_layers(w, h, vec![0.5; n], regions, obst).unwrap();
         let v = t.view();
         let mut planner = Planner::default();
+        let mut scaled_planner = Planner::with_costs([SEPARATION; 2], default_penalty());
         let mut route = RouteFinder::with_costs([SEPARATION; 2], fixed(PENALTY));
         // The fuzzy agent's default: a penalty that the coverage scales.
         let mut scaled = RouteFinder::with_costs([SEPARATION; 2], default_penalty());
@@ -420,23 +436,16 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
                 seed,
                 &scaled_dist,
             );
-            let mut want: Option<(u32, Move)> = None;
-            for m in Move::ALL {
-                let c = pos.step(m);
-                if !win.is_enterable(c) || refused(c) {
-                    continue;
-                }
-                let (dx, dy) = m.delta();
-                let d = dist[(c.y as u32 * w + c.x as u32) as usize];
-                if d == u32::MAX {
-                    continue;
-                }
-                let cost =
-                    costs(c).unwrap() + if dx != 0 && dy != 0 { DIAGONAL_COST } else { 0 } + d;
-                if want.is_none_or(|(b, _)| cost < b) {
-                    want = Some((cost, m));
-                }
-            }
+            let open = |c: Cell| win.is_enterable(c) && !refused(c);
+            let want = least_cost_move(pos, &open, &costs, &dist, w);
+            // D* Lite over the route's costs, its penalty scaled by the
+            // coverage: a new search whenever the penalty changes.
+            scaled_planner.look(&win, None);
+            assert_eq!(
+                scaled_planner.next(pos, dest, open),
+                least_cost_move(pos, &open, &scaled_costs, &scaled_dist, w).map(|(_, m)| m),
+                "seed {seed} at {pos}: D* Lite over the route's costs against Dijkstra"
+            );
             assert_eq!(
                 got,
                 want.map(|(_, m)| m),
@@ -454,6 +463,35 @@ fn dstar_lite_moves_as_a_search_from_scratch_would() {
         penalties.len() > 3 && penalties.contains(&default_penalty().base),
         "penalties searched at: {penalties:?}"
     );
+}
+
+/// The move from `pos` that `open` allows onto the neighbour of least
+/// step cost plus cost-to-goal (`dist`, over `costs` on a grid `w` wide),
+/// ties to the first in move order, and that sum.
+fn least_cost_move(
+    pos: Cell,
+    open: &dyn Fn(Cell) -> bool,
+    costs: &dyn Fn(Cell) -> Option<u32>,
+    dist: &[u32],
+    w: u32,
+) -> Option<(u32, Move)> {
+    let mut want: Option<(u32, Move)> = None;
+    for m in Move::ALL {
+        let c = pos.step(m);
+        if !open(c) {
+            continue;
+        }
+        let (dx, dy) = m.delta();
+        let d = dist[(c.y as u32 * w + c.x as u32) as usize];
+        if d == u32::MAX {
+            continue;
+        }
+        let cost = costs(c).unwrap() + if dx != 0 && dy != 0 { DIAGONAL_COST } else { 0 } + d;
+        if want.is_none_or(|(b, _)| cost < b) {
+            want = Some((cost, m));
+        }
+    }
+    want
 }
 
 /// The route's waypoint towards `dest` from `pos` lies on a least-cost path
@@ -498,9 +536,13 @@ fn check_route(
 /// One rover game's decisions with `policy` on the default terrain of
 /// `seed`, restored from its state at decision `k` when `k` is given
 /// (through the bytes a supervisor keeps), into a fresh player.
-fn game(policy: Policy, t: &Terrain, restore_at: Option<usize>) -> Vec<crate::Decision> {
+fn game(
+    (policy, costs): (Policy, DstarCosts),
+    t: &Terrain,
+    restore_at: Option<usize>,
+) -> Vec<crate::Decision> {
     let (start, dest) = (Cell::new(30, 29), Cell::new(260, 290));
-    let mut p = player(AgentRole::Rover, policy);
+    let mut p = player_with(AgentRole::Rover, policy, costs);
     let mut pos = start;
     let mut out = Vec::new();
     for tick in 0..600u32 {
@@ -511,7 +553,7 @@ fn game(policy: Policy, t: &Terrain, restore_at: Option<usize>) -> Vec<crate::De
             let bytes = p.state().encode("id", "rover").unwrap();
             let (st, _) = AgentState::decode(&bytes, "rover", None).unwrap();
             assert_eq!(st, p.state());
-            p = player(AgentRole::Rover, policy);
+            p = player_with(AgentRole::Rover, policy, costs);
             p.restore(st);
         }
         let d = p.decide(&rover_obs(tick, pos, dest), &Window::new(t.view(), pos));
@@ -538,8 +580,13 @@ fn restored_players_decide_as_the_uninterrupted_ones() {
     let t = default_terrain();
     // The fuzzy agent's route (`decision.route = "memory"`) rebuilds its
     // known map from the restored memory, as the dstar policy does.
-    for policy in [Policy::Dstar, Policy::Greedy, Policy::Fuzzy] {
-        let whole = game(policy, t, None);
+    // Over the route's costs D* Lite keeps out of the radii it knows
+    // (the own count, whose sampled radii differ from the reference ones).
+    let violations = |p| game(p, t, None).iter().map(|d| d.violations).sum::<u32>();
+    let (near, route) = (violations(PLAYERS[0]), violations(PLAYERS[1]));
+    assert!(route < near / 2, "violations: near {near}, route {route}");
+    for (policy, costs) in PLAYERS {
+        let whole = game((policy, costs), t, None);
         assert!(whole.len() > 250, "{policy}: {} decisions", whole.len());
         if policy == Policy::Dstar {
             assert!(
@@ -549,8 +596,11 @@ fn restored_players_decide_as_the_uninterrupted_ones() {
             );
         }
         for k in [1, 37, 180] {
-            let restored = game(policy, t, Some(k));
-            assert_eq!(whole, restored, "{policy} restored at decision {k}");
+            let restored = game((policy, costs), t, Some(k));
+            assert_eq!(
+                whole, restored,
+                "{policy} ({costs:?}) restored at decision {k}"
+            );
         }
     }
 }
@@ -562,9 +612,13 @@ fn dstar_replanning_equals_planning_from_scratch_at_every_decision() {
     // shadow player restored from the other's state before each decision
     // plans from scratch, and must answer the same.
     let t = default_terrain();
-    for role in [AgentRole::Evader, AgentRole::Pursuer] {
-        let mut p = player(role, Policy::Dstar);
-        let mut shadow = player(role, Policy::Dstar);
+    let roles = [AgentRole::Evader, AgentRole::Pursuer];
+    for (role, costs) in roles
+        .into_iter()
+        .flat_map(|r| [(r, DstarCosts::Near), (r, DstarCosts::Route)])
+    {
+        let mut p = player_with(role, Policy::Dstar, costs);
+        let mut shadow = player_with(role, Policy::Dstar, costs);
         let mut pos = Cell::new(30, 29);
         let other = Cell::new(60, 70);
         for tick in 0..150u32 {
@@ -585,7 +639,11 @@ fn dstar_replanning_equals_planning_from_scratch_at_every_decision() {
             let w = Window::new(t.view(), pos);
             shadow.restore(p.state());
             let d = p.decide(&obs, &w);
-            assert_eq!(d, shadow.decide(&obs, &w), "{role:?} decision {tick}");
+            assert_eq!(
+                d,
+                shadow.decide(&obs, &w),
+                "{role:?} ({costs:?}) decision {tick}"
+            );
             assert_eq!(p.delta(), shadow.delta());
             let Some(m) = d.step else { break };
             pos = pos.step(m);

@@ -236,3 +236,23 @@ fn learning_state_parses_and_prints_only_when_not_the_thesis() {
         .to_string();
     assert!(e.contains("octants") && e.contains("line 2"), "{e}");
 }
+
+#[test]
+fn dstar_costs_parse_and_print_only_when_not_the_stand_in() {
+    use crate::scenario::DstarCosts;
+    let s = parse("[decision]\ndstar_costs = \"route\"\n").unwrap();
+    assert_eq!(s.decision.dstar_costs, DstarCosts::Route);
+    assert!(s.to_toml().contains("dstar_costs = \"route\""));
+    assert_eq!(parse(&s.to_toml()).unwrap(), s);
+    // The default is left out, as `learning.state` is.
+    let d = Scenario::default();
+    assert_eq!(d.decision.dstar_costs, DstarCosts::Near);
+    assert!(!d.to_toml().contains("dstar_costs"), "{}", d.to_toml());
+    let e = parse("[decision]\ndstar_costs = \"far\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("far") && e.contains("near") && e.contains("route") && e.contains("line 2"),
+        "{e}"
+    );
+}
