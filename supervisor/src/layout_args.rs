@@ -92,6 +92,7 @@ impl LayoutArgs {
                 max_restarts: self.max_restarts,
                 backoff: Duration::from_millis(self.restart_backoff_ms),
                 max_missed: self.max_missed,
+                warm_spares: false,
             },
         })
     }
@@ -107,10 +108,12 @@ pub fn play(
     opts: &GameOptions,
     layout: &LayoutArgs,
     transport: Transport,
+    warm_spares: bool,
 ) -> Result<Option<GameReport>> {
     peg_ipc::install_stop_signals();
     let deadline = opts.deadline.unwrap_or(Duration::from_secs(2));
-    let launch = layout.launch(&opts.game, deadline)?;
+    let mut launch = layout.launch(&opts.game, deadline)?;
+    launch.restart.warm_spares = warm_spares;
     match peg_supervisor::processes::play(transport, scenario, terrain, label, opts, &launch) {
         Ok((report, stats)) => {
             let o = stats.overhead.summary();

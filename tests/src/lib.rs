@@ -249,3 +249,26 @@ pub fn collect_pids(s: &Value, pids: &mut Vec<u32>) {
         }
     }
 }
+
+/// The pids of `game`'s processes started as spares (`--spare` and
+/// `--game GAME` on their command line).
+pub fn spares_of(game: &str) -> Vec<u32> {
+    let mut pids = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let words: Vec<&[u8]> = cmd.split(|b| *b == 0).collect();
+        let spare = words.contains(&b"--spare".as_slice());
+        let ours = words
+            .windows(2)
+            .any(|w| w[0] == b"--game" && w[1] == game.as_bytes());
+        if spare && ours {
+            pids.push(pid);
+        }
+    }
+    pids
+}

@@ -1,6 +1,7 @@
 //! The chaos run (`docs/processes.md`, "Chaos run"): many multi-process
 //! games, several at once, whose world and agents are SIGKILLed or
-//! SIGSTOPped and continued at random ticks. Every game must end as its
+//! SIGSTOPped and continued at random ticks, every third with warm spares
+//! (`--warm-spares`) taking the killed agents' seats over. Every game must end as its
 //! in-process twin (trajectory hash; value files of learning games byte
 //! for byte), leave nothing in `/dev/shm`, and the supervisor's memory
 //! must stay flat over many restarts.
@@ -247,6 +248,11 @@ fn play(k: usize, seed: u64, scenario: &Path) -> Outcome {
         ]
         .map(String::from),
     );
+    // Every third game keeps warm spares, which then take the faults over.
+    let spares = k % 3 == 2;
+    if spares {
+        args.push("--warm-spares".into());
+    }
     let sup = Supervisor::start(&args, dir.path());
     let mut pending = faults.into_iter().peekable();
     let (code, rss) = loop {
@@ -279,10 +285,15 @@ fn play(k: usize, seed: u64, scenario: &Path) -> Outcome {
     out.max_rss_kb = rss;
     let stderr = std::fs::read_to_string(dir.path().join("stderr")).unwrap_or_default();
     let what = format!(
-        "game {k} ({mode}, seed {game_seed}, faults {:?})",
+        "game {k} ({mode}, seed {game_seed}{}, faults {:?})",
+        if spares { ", warm spares" } else { "" },
         out.injected
     );
     let left = peg_ipc::Domain::new(&id).unwrap().leftovers();
+    if spares && !peg_tests::spares_of(&id).is_empty() {
+        out.failure = Some(format!("{what}: a warm spare is left"));
+        return out;
+    }
     if !left.is_empty() {
         out.failure = Some(format!("{what}: left {left:?}"));
         return out;

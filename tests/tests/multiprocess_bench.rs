@@ -166,12 +166,22 @@ fn layouts() {
 /// `--crash-at-tick`) right after deciding, before answering; the time from
 /// the supervisor noticing the death (within `processes::DEATH_POLL`) to
 /// the restarted process's answer in, over games of several seeds with the
-/// crash at several ticks. Goal: death to answer under 50 ms.
+/// crash at several ticks, with a process started afresh and with a warm
+/// spare taking the seat over (`peg run --warm-spares`). Goals: death to
+/// answer under 50 ms; with spares, under 10 ms.
 #[test]
 #[ignore = "benchmark: run with --ignored --nocapture, in release"]
 fn restart_recovery() {
+    for warm_spares in [false, true] {
+        recovery_with(warm_spares);
+    }
+}
+
+/// [`restart_recovery`] with or without warm spares.
+fn recovery_with(warm_spares: bool) {
     let agent = bin("peg-agent").display().to_string();
     let mut all = peg_supervisor::game::Timing::default();
+    let mut phases = peg_supervisor::processes::RestartPhases::default();
     let mut n = 0;
     for seed in 1..=5u64 {
         for tick in [5u32, 60, 150] {
@@ -180,6 +190,7 @@ fn restart_recovery() {
             let terrain = build_terrain(&s, "default").unwrap();
             let game = format!("bench-recovery-{}-{seed}-{tick}", std::process::id());
             let mut l = launch(&game);
+            l.restart.warm_spares = warm_spares;
             l.commands.evader = vec![agent.clone(), "--crash-at-tick".into(), tick.to_string()];
             let opts = GameOptions {
                 game: game.clone(),
@@ -199,16 +210,30 @@ fn restart_recovery() {
                 1
             );
             all.add(&stats.recovery);
+            phases.add(&stats.restart_phases);
             n += 1;
         }
     }
     let r = all.summary();
+    let how = match warm_spares {
+        true => "a warm spare takes over",
+        false => "a process started afresh",
+    };
     println!(
-        "restart recovery over {n} crashes (death noticed within {:?}, then to the answer): \
-         p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal < 50 ms)",
+        "restart recovery over {n} crashes, {how} (death noticed within {:?}, then to the \
+         answer): p50 {:.1} ms, p90 {:.1} ms, max {:.1} ms (goal < 50 ms; with spares < 10 ms)",
         peg_supervisor::processes::DEATH_POLL,
         r.p50 / 1e3,
         r.p90 / 1e3,
         r.max / 1e3
     );
+    // Where it goes (agent_attach is part of hello).
+    for (name, t) in phases.named() {
+        let p = t.summary();
+        println!(
+            "  {name:>12}: p50 {:.2} ms, max {:.2} ms",
+            p.p50 / 1e3,
+            p.max / 1e3
+        );
+    }
 }

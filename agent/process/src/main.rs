@@ -33,6 +33,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 mod shm_link;
+mod spare;
 mod uds;
 
 /// `--transport`: how the agent talks to the supervisor.
@@ -74,6 +75,12 @@ struct Args {
     /// the supervisor sends on `restore/<role>` after the hello.
     #[arg(long)]
     resume: bool,
+    /// A warm spare (appended by `peg run --warm-spares` with --resume):
+    /// attach and open the role's ports, then wait for one byte on
+    /// standard input before the hello (end of input: exit); the
+    /// supervisor writes it when the seat's process died.
+    #[arg(long, requires = "resume")]
+    spare: bool,
     /// Test hook: exit with status 3 after its first decision on tick N or
     /// later, before answering (a first process only, unless --crash-on-resume).
     #[arg(long, value_name = "N", hide = true)]

@@ -144,6 +144,14 @@ pub fn run(args: &Args) -> Result<()> {
         &mut game,
     )?;
     let mut link = ShmLink::open(&node, &domain, role, rates.is_some(), args)?;
+    if args.spare {
+        if !crate::spare::wait_for_takeover()? {
+            return Ok(());
+        }
+        // Observations sent to the seat's process while this one waited
+        // are not its to answer: the supervisor asks again after the state.
+        while let Ok(Some(_)) = link.obs.receive() {}
+    }
     let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
     // Next games on this process: the scenario from the game folder and,
     // when the terrain changed, the world's new sample.

@@ -17,6 +17,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 pub fn run(args: &Args) -> Result<()> {
+    if args.spare {
+        anyhow::bail!("--spare needs --transport iceoryx2 (a spare over a socket is not kept)");
+    }
     match serve_uds(args) {
         // The supervisor went away (its end of the socket closed) or asked
         // us to stop with a signal: nothing left to do.

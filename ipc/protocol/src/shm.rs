@@ -81,8 +81,11 @@ pub fn values_service(role: &str) -> String {
 /// (started with `--resume`), once after its hello: the agent state to
 /// continue from (`peg_agent::AgentState::encode`).
 pub fn restore_service(role: &str) -> String {
-    format!("restore/{role}")
+    format!("{RESTORE_PREFIX}{role}")
 }
+
+/// What every `restore/<role>` service name starts with.
+const RESTORE_PREFIX: &str = "restore/";
 
 /// Publish-subscribe `[u8]`, learning modes: the agent of `role` →
 /// supervisor, once, in answer to [`obs_kind::FINISH`]: its learner after
@@ -479,16 +482,21 @@ pub mod services {
             .map_err(|e| IpcError::iox(format!("game {}: notifier of {name}", d.game()), e))
     }
 
+    /// The ports of an agent's own services: its process's, and a warm
+    /// spare's or a restarted process's beside them until the dead
+    /// predecessor's are cleaned up (docs/processes.md, "Warm spares").
+    const SEAT_PORTS: usize = 2;
+
     fn small<P: std::fmt::Debug + ZeroCopySend + 'static>(
         node: &IpcNode,
         d: &Domain,
         name: &str,
-        subscribers: usize,
+        (publishers, subscribers): (usize, usize),
         history: usize,
     ) -> Result<PubSub<P>, IpcError> {
         node.service_builder(&d.service(name)?)
             .publish_subscribe::<P>()
-            .max_publishers(1)
+            .max_publishers(publishers)
             .max_subscribers(subscribers)
             .max_nodes(MAX_NODES)
             .history_size(history)
@@ -498,24 +506,31 @@ pub mod services {
             .map_err(|e| IpcError::iox(format!("game {}: service {name}", d.game()), e))
     }
 
-    /// `obs/<role>`: one publisher (the supervisor), one subscriber (the agent).
+    /// `obs/<role>`: one publisher (the supervisor), the agent's
+    /// subscribers ([`SEAT_PORTS`]).
     pub fn obs(node: &IpcNode, d: &Domain, role: &str) -> Result<PubSub<ObsMsg>, IpcError> {
-        small(node, d, &obs_service(role), 1, 0)
+        small(node, d, &obs_service(role), (1, SEAT_PORTS), 0)
     }
 
-    /// `move/<role>`: one publisher (the agent), one subscriber (the supervisor).
+    /// `move/<role>`: the agent's publishers ([`SEAT_PORTS`]), one
+    /// subscriber (the supervisor).
     pub fn moves(node: &IpcNode, d: &Domain, role: &str) -> Result<PubSub<MoveMsg>, IpcError> {
-        small(node, d, &move_service(role), 1, 0)
+        small(node, d, &move_service(role), (SEAT_PORTS, 1), 0)
     }
 
     /// `values/<role>`, `learned/<role>` (learning modes) and
     /// `restore/<role>`: one value file or agent state each way, one
-    /// publisher, one subscriber.
+    /// publisher; the agent's subscribers to `restore/<role>`
+    /// ([`SEAT_PORTS`]), one subscriber to the others.
     pub fn values(node: &IpcNode, d: &Domain, name: &str) -> Result<PubSub<[u8]>, IpcError> {
+        let subscribers = match name.starts_with(RESTORE_PREFIX) {
+            true => SEAT_PORTS,
+            false => 1,
+        };
         node.service_builder(&d.service(name)?)
             .publish_subscribe::<[u8]>()
             .max_publishers(1)
-            .max_subscribers(1)
+            .max_subscribers(subscribers)
             .max_nodes(MAX_NODES)
             .history_size(0)
             .subscriber_max_buffer_size(1)
@@ -526,12 +541,12 @@ pub mod services {
 
     /// `commit`: supervisor → world.
     pub fn commit(node: &IpcNode, d: &Domain) -> Result<PubSub<GameState>, IpcError> {
-        small(node, d, COMMIT, 1, 0)
+        small(node, d, COMMIT, (1, 1), 0)
     }
 
     /// `state`: the world → observers, history 1.
     pub fn state(node: &IpcNode, d: &Domain) -> Result<PubSub<GameState>, IpcError> {
-        small(node, d, STATE, MAX_PORTS, 1)
+        small(node, d, STATE, (1, MAX_PORTS), 1)
     }
 }
 

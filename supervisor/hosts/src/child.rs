@@ -1,6 +1,7 @@
 //! Starting a game's child process the same way for every host: its own
 //! process group (a terminal's Ctrl-C goes to `peg` alone), killed when the
-//! supervisor dies (parent-death signal), no stdin or stdout.
+//! supervisor dies (parent-death signal), no stdin (a warm spare's is a
+//! pipe from the supervisor) or stdout.
 
 use crate::processes::ProcessError;
 use std::os::unix::process::CommandExt;
@@ -10,15 +11,22 @@ use std::process::{Child, Command, Stdio};
 /// the process of `role`. Returns the child and its command line (without
 /// `extra`, as errors name it).
 pub fn spawn(role: &str, argv: &[String], extra: &[&str]) -> Result<(Child, String), ProcessError> {
+    spawn_with(role, argv, extra, Stdio::null())
+}
+
+/// [`spawn`] with `stdin` as the child's standard input.
+pub fn spawn_with(
+    role: &str,
+    argv: &[String],
+    extra: &[&str],
+    stdin: Stdio,
+) -> Result<(Child, String), ProcessError> {
     let (prog, own) = argv
         .split_first()
         .ok_or_else(|| ProcessError::EmptyCommand(role.to_string()))?;
     let cmd_line = argv.join(" ");
     let mut cmd = Command::new(prog);
-    cmd.args(own)
-        .args(extra)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null());
+    cmd.args(own).args(extra).stdin(stdin).stdout(Stdio::null());
     let parent = std::process::id() as libc::pid_t;
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {

@@ -42,6 +42,11 @@ pub struct RunArgs {
     /// and `peg ctl` alike; same result).
     #[arg(long, value_enum, value_name = "TRANSPORT")]
     pub transport: Option<RunTransport>,
+    /// Keep a warm spare process per agent, started ahead, that takes the
+    /// seat over when the agent's process dies or hangs: a restart without
+    /// a process start (iceoryx2 only; docs/processes.md, "Warm spares").
+    #[arg(long)]
+    pub warm_spares: bool,
     /// Folder for result.json, replay.jsonl and map.png.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -119,6 +124,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             &opts,
             &args.layout,
             transport,
+            args.warm_spares,
         )? {
             Some(report) => report,
             None => return Ok(ExitCode::from(130)),
@@ -180,6 +186,13 @@ fn check_args(args: &RunArgs, scenario: &Scenario) -> Result<()> {
     }
     if args.deadline_ms == 0 {
         bail!("--deadline-ms: must be at least 1");
+    }
+    let in_process = args.in_process || !args.snapshot.is_empty() || args.watch;
+    if args.warm_spares && (args.transport == Some(RunTransport::Uds) || in_process) {
+        bail!(
+            "--warm-spares: spares wait beside agent processes over iceoryx2; --transport \
+             uds has none, and --in-process, --snapshot and --watch run the game in process"
+        );
     }
     if args.transport == Some(RunTransport::Uds)
         && (args.in_process || !args.snapshot.is_empty() || args.watch)

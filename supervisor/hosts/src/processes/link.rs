@@ -40,6 +40,9 @@ pub trait Link: Sized {
     const WORLD: bool;
     /// The transport's name, as `--transport` spells it.
     const NAME: &'static str;
+    /// Whether an agent's warm spare can wait beside it on this link
+    /// (`RestartPolicy::warm_spares`).
+    const SPARES: bool = false;
 
     /// Sets up the game's transport before any process starts.
     /// `scenario_text` is the resolved scenario the agents build from.
@@ -56,6 +59,8 @@ pub trait Link: Sized {
     fn open_seat(&mut self, role: &str, learns: bool) -> Result<Vec<String>, ProcessError>;
     /// Frees what the dead process of `seat` held, before a new one starts.
     fn reset_seat(&mut self, seat: usize);
+    /// Frees what dead processes held on the link, and nothing else.
+    fn clean_dead_ports(&mut self) {}
     /// A new process of `seat` joins: `Ready` once it can be read from
     /// (a link that needs nothing of it is ready at once); `give_up` is
     /// asked in every slice.
@@ -69,6 +74,12 @@ pub trait Link: Sized {
     }
     /// Sends `seat` an observation (or a STOP or FINISH).
     fn send(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String>;
+    /// Gets ready to send a restarted process of `seat` its state of
+    /// `len` bytes, while the process starts (off the restart's critical
+    /// path); the send itself is [`Link::send_bytes`].
+    fn prepare_restore(&mut self, _seat: usize, _len: usize) -> Result<(), String> {
+        Ok(())
+    }
     /// Sends `seat` value-file bytes.
     fn send_bytes(&mut self, seat: usize, what: Bytes, bytes: &[u8]) -> Result<(), String>;
     /// The next message from `seat`, without waiting. An error means the

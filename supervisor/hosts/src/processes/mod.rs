@@ -42,6 +42,7 @@ mod proc;
 mod restart;
 mod series;
 mod shm;
+mod spare;
 mod start;
 mod turn;
 mod uds;
@@ -52,6 +53,7 @@ pub use link::Link;
 use link::{Bytes, Inbound, wait_until};
 pub use play::{Transport, play, play_with};
 pub(crate) use proc::{Proc, reap_within};
+pub use restart::SPARE_TOOK_OVER;
 pub use series::{Layout, ProcessSet, Processes};
 pub use shm::ShmLink;
 pub use uds::UdsLink;
@@ -210,6 +212,10 @@ pub struct RestartPolicy {
     pub max_restarts: u32,
     pub backoff: Duration,
     pub max_missed: u32,
+    /// Keep a warm spare process per agent, started ahead, that takes the
+    /// seat over when its process dies or hangs (`--warm-spares`,
+    /// docs/processes.md, "Warm spares"; iceoryx2 only).
+    pub warm_spares: bool,
 }
 
 impl Default for RestartPolicy {
@@ -218,6 +224,7 @@ impl Default for RestartPolicy {
             max_restarts: 3,
             backoff: Duration::ZERO,
             max_missed: 3,
+            warm_spares: false,
         }
     }
 }
@@ -282,6 +289,11 @@ struct Seat {
     /// and faults (crashes and hangs) alone.
     restarts: u32,
     crashes: u32,
+    /// When its restarted process was sent its state (until its answer).
+    restored_at: Option<Instant>,
+    /// Its warm spare, and how many spares failed to start or died waiting.
+    spare: Option<Proc>,
+    spare_failures: u32,
 }
 
 impl Seat {
@@ -407,6 +419,8 @@ pub struct TurnStats {
     /// From an agent's death noticed (within [`DEATH_POLL`]) to its
     /// restarted process's answer in (the recovery benchmark, docs/performance.md).
     pub recovery: Timing,
+    /// Where [`TurnStats::recovery`] goes, restart by restart.
+    pub restart_phases: RestartPhases,
     /// Turn time minus the slower agent's own decision time.
     pub overhead: Timing,
     /// Each agent's own attach work, as it reports in its hello: node and
@@ -440,6 +454,61 @@ pub struct StartPhases {
     pub world_ready: Duration,
     /// Waiting for every agent's hello (their attach).
     pub attach: Duration,
+}
+
+/// Where the time from an agent's death to its restarted process's
+/// answer goes ([`TurnStats::recovery`]), phase by phase, in order; they
+/// add up to it within the turn loop's bookkeeping.
+#[derive(Debug, Clone, Default)]
+pub struct RestartPhases {
+    /// From the process's exit (as `waitpid` saw it) to the restart's
+    /// start: noticing the death.
+    pub notice: Timing,
+    /// Killing and reaping the old process, freeing its seat on the link.
+    pub reset: Timing,
+    /// Spawning the new process (`fork` and `exec` returned).
+    pub spawn: Timing,
+    /// Waiting for its hello: the process's start, its node and ports,
+    /// the terrain, its systems.
+    pub hello: Timing,
+    /// Of [`RestartPhases::hello`], the attach work the agent reports in
+    /// its hello (node and ports, the terrain view).
+    pub agent_attach: Timing,
+    /// From its state sent to its answer in: decoding the state, the
+    /// observation, the first decision.
+    pub answer: Timing,
+}
+
+impl RestartPhases {
+    /// Adds every time recorded in `other` (the games of a benchmark).
+    pub fn add(&mut self, other: &RestartPhases) {
+        for ((_, a), (_, b)) in self.named_mut().into_iter().zip(other.named()) {
+            a.add(b);
+        }
+    }
+
+    fn named_mut(&mut self) -> [(&'static str, &mut Timing); 6] {
+        [
+            ("notice", &mut self.notice),
+            ("reset", &mut self.reset),
+            ("spawn", &mut self.spawn),
+            ("hello", &mut self.hello),
+            ("agent_attach", &mut self.agent_attach),
+            ("answer", &mut self.answer),
+        ]
+    }
+
+    /// The phases by name, in order (`agent_attach` is inside `hello`).
+    pub fn named(&self) -> [(&'static str, &Timing); 6] {
+        [
+            ("notice", &self.notice),
+            ("reset", &self.reset),
+            ("spawn", &self.spawn),
+            ("hello", &self.hello),
+            ("agent_attach", &self.agent_attach),
+            ("answer", &self.answer),
+        ]
+    }
 }
 
 impl StartPhases {

@@ -13,6 +13,9 @@ pub(crate) struct Proc {
     pub(crate) exited: Option<ExitStatus>,
     /// When [`Proc::poll`] first saw it gone.
     pub(crate) exited_at: Option<Instant>,
+    /// A warm spare's standard input: one byte on it hands the spare its
+    /// seat; closing it ends the spare.
+    pub(crate) stdin: Option<std::process::ChildStdin>,
 }
 
 impl Proc {
@@ -20,13 +23,33 @@ impl Proc {
     /// ([`crate::child::spawn`]).
     pub(crate) fn spawn(role: &str, argv: &[String], extra: &[&str]) -> Result<Proc, ProcessError> {
         let (child, cmd) = crate::child::spawn(role, argv, extra)?;
+        Ok(Proc::of(role, cmd, child))
+    }
+
+    /// [`Proc::spawn`] of a warm spare: its standard input a pipe.
+    pub(crate) fn spawn_spare(
+        role: &str,
+        argv: &[String],
+        extra: &[&str],
+    ) -> Result<Proc, ProcessError> {
+        let (mut child, cmd) =
+            crate::child::spawn_with(role, argv, extra, std::process::Stdio::piped())?;
+        let stdin = child.stdin.take();
         Ok(Proc {
+            stdin,
+            ..Proc::of(role, cmd, child)
+        })
+    }
+
+    fn of(role: &str, cmd: String, child: Child) -> Proc {
+        Proc {
             role: role.to_string(),
             cmd,
             child,
             exited: None,
             exited_at: None,
-        })
+            stdin: None,
+        }
     }
 
     pub(crate) fn poll(&mut self) -> Option<ExitStatus> {

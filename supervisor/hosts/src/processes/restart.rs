@@ -4,6 +4,10 @@
 use super::start::AttachFail;
 use super::*;
 
+/// What a restart's event adds to its reason when a warm spare took the
+/// seat over (`result.json` `events`, docs/processes.md, "Warm spares").
+pub const SPARE_TOOK_OVER: &str = "a warm spare took the seat over";
+
 impl<L: Link> MultiProcess<L> {
     /// Restarts the agent of seat `i` from its last committed state
     /// (`docs/processes.md`, "Restarts"): frees what the dead process held
@@ -82,8 +86,26 @@ impl<L: Link> MultiProcess<L> {
             );
         }
         // Make sure it is gone and reaped, then free what it held.
+        let began = Instant::now();
+        if crash && let Some(at) = self.procs[old].exited_at {
+            self.stats.restart_phases.notice.record(began - at);
+        }
         self.procs[old].kill();
-        self.link.reset_seat(i);
+        // A warm spare takes the seat over while its command line stays (a
+        // replacement runs another): its ports are open beside the dead
+        // process's, which are cleaned up at the next tick boundary.
+        let spare = match argv.is_none() {
+            true => self.take_spare(i),
+            false => {
+                self.drop_spare(i);
+                None
+            }
+        };
+        if spare.is_none() {
+            self.link.reset_seat(i);
+        }
+        let reset = Instant::now();
+        self.stats.restart_phases.reset.record(reset - began);
         self.seats[i].lost = None;
         if let Some(argv) = argv {
             self.seats[i].argv = argv;
@@ -97,15 +119,22 @@ impl<L: Link> MultiProcess<L> {
         {
             self.restart_world(&format!("exited ({st})"))?;
         }
-        let new = self.spawn_agent(i, true).map_err(|e| e.to_string())?;
-        // The new process takes the old one's place.
-        self.procs.swap_remove(old);
-        self.status
-            .lock()
-            .expect("status lock")
-            .processes
-            .swap_remove(old + 1);
-        debug_assert_eq!(new, self.procs.len());
+        // Its state, encoded before it starts so that the link can get
+        // ready to send it while the process starts.
+        let bytes = self.seats[i]
+            .state
+            .encode(&self.identity, role)
+            .map_err(|e| format!("the {role} process `{cmd}`: {e}"))?;
+        let by_spare = spare.is_some();
+        match spare {
+            Some(p) => self.seat_spare(old, p),
+            None => self.spawn_in_place(i, old)?,
+        }
+        let spawned = Instant::now();
+        self.stats.restart_phases.spawn.record(spawned - reset);
+        self.link
+            .prepare_restore(i, bytes.len())
+            .map_err(|e| format!("the {role} process `{cmd}` (restarted): {e}"))?;
         let lost = |what: String| format!("the {role} process `{cmd}` (restarted): {what}");
         let deadline = Instant::now() + self.finish_timeout;
         let m = match self.attach(i, deadline, false) {
@@ -121,20 +150,57 @@ impl<L: Link> MultiProcess<L> {
             Err(AttachFail::Link(e)) => return Err(lost(e)),
         };
         peg_protocol::shm::check_protocol(m.protocol).map_err(|e| lost(e.to_string()))?;
-        let bytes = self.seats[i]
-            .state
-            .encode(&self.identity, role)
-            .map_err(|e| lost(e.to_string()))?;
+        let phases = &mut self.stats.restart_phases;
+        phases.hello.record(spawned.elapsed());
+        phases
+            .agent_attach
+            .record(Duration::from_nanos(m.decision_ns));
         self.link
             .send_bytes(i, Bytes::Restore, &bytes)
             .map_err(lost)?;
         self.seats[i].missed_in_row = 0;
+        self.seats[i].restored_at = Some(Instant::now());
         self.set_state(old, "running");
-        tracing::info!(role, bytes = bytes.len(), "agent restarted from its state");
+        tracing::info!(
+            role,
+            bytes = bytes.len(),
+            by_spare,
+            "agent restarted from its state"
+        );
         let tick = self.tick() + 1;
+        let why = match by_spare {
+            true => format!("{why}; {SPARE_TOOK_OVER}"),
+            false => why.to_string(),
+        };
         self.events
-            .push(EventRecord::new(tick, role, kind, &cmd, why));
+            .push(EventRecord::new(tick, role, kind, &cmd, &why));
         Ok(None)
+    }
+
+    /// Starts seat `i`'s agent afresh (`--resume`) in the place of its
+    /// process `old` in `procs`.
+    fn spawn_in_place(&mut self, i: usize, old: usize) -> Result<(), String> {
+        let new = self.spawn_agent(i, true).map_err(|e| e.to_string())?;
+        // The new process takes the old one's place.
+        self.procs.swap_remove(old);
+        self.status
+            .lock()
+            .expect("status lock")
+            .processes
+            .swap_remove(old + 1);
+        debug_assert_eq!(new, self.procs.len());
+        Ok(())
+    }
+
+    /// Seat `i`'s warm spare `spare` takes the place of its process `old`.
+    fn seat_spare(&mut self, old: usize, spare: Proc) {
+        let info = ProcessInfo {
+            role: spare.role.clone(),
+            pid: spare.child.id(),
+            state: "starting".into(),
+        };
+        self.procs[old] = spare;
+        self.status.lock().expect("status lock").processes[old + 1] = info;
     }
 
     /// Restarts the world process after it died: the agents keep

@@ -200,7 +200,10 @@ pub struct ProcessSet<L: Link = ShmLink> {
 
 impl<L: Link> ProcessSet<L> {
     /// No processes yet: the first game starts them, under `launch.game`.
-    pub fn new(launch: Launch) -> ProcessSet<L> {
+    pub fn new(mut launch: Launch) -> ProcessSet<L> {
+        // A spare waits for one game's seat; it does not follow a set's
+        // next games (docs/processes.md, "Warm spares").
+        launch.restart.warm_spares = false;
         ProcessSet {
             launch,
             host: None,

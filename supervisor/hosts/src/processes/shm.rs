@@ -60,6 +60,7 @@ fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
 impl Link for ShmLink {
     const WORLD: bool = true;
     const NAME: &'static str = "iceoryx2";
+    const SPARES: bool = true;
 
     /// Claims the domain (removing what killed games left), writes the
     /// resolved scenario and the terrain's layers for the world (built once
@@ -168,15 +169,19 @@ impl Link for ShmLink {
     /// Frees the dead process's ports (its node), and the last restore
     /// publisher.
     fn reset_seat(&mut self, seat: usize) {
+        self.clean_dead_ports();
+        if let Some(s) = self.seats.get_mut(seat) {
+            s.restore = None;
+        }
+    }
+
+    fn clean_dead_ports(&mut self) {
         let c = self.node.try_cleanup_dead_nodes();
         tracing::debug!(
             cleanups = c.cleanups,
             failed = c.failed_cleanups,
             "dead nodes"
         );
-        if let Some(s) = self.seats.get_mut(seat) {
-            s.restore = None;
-        }
     }
 
     fn send(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
@@ -188,19 +193,33 @@ impl Link for ShmLink {
         Ok(())
     }
 
+    /// The restore publisher, opened while the restarted process starts:
+    /// the service and the port cost a millisecond or more, and a
+    /// subscriber that connects later still gets the sample sent after its
+    /// hello (iceoryx2 connects new subscribers at the next send).
+    fn prepare_restore(&mut self, seat: usize, len: usize) -> Result<(), String> {
+        let s = &mut self.seats[seat];
+        // The last restart's publisher first (the service has one): its
+        // state was read before that restarted process answered.
+        s.restore = None;
+        s.restore = Some(restore_publisher(&self.node, &self.domain, &s.role, len)?);
+        Ok(())
+    }
+
     fn send_bytes(&mut self, seat: usize, what: Bytes, bytes: &[u8]) -> Result<(), String> {
         let s = &mut self.seats[seat];
         let publisher = match what {
             Bytes::Values => &s.values.as_ref().ok_or("a seat that does not learn")?.0,
             Bytes::Restore => {
-                let p = services::values(&self.node, &self.domain, &shm::restore_service(&s.role))
-                    .map_err(|e| e.to_string())?
-                    .publisher_builder()
-                    .initial_max_slice_len(bytes.len())
-                    .max_loaned_samples(1)
-                    .create()
-                    .map_err(|e| format!("restore publisher: {e:?}"))?;
-                s.restore.insert(p)
+                if s.restore.is_none() {
+                    s.restore = Some(restore_publisher(
+                        &self.node,
+                        &self.domain,
+                        &s.role,
+                        bytes.len(),
+                    )?);
+                }
+                s.restore.as_ref().expect("just made")
             }
         };
         publisher
@@ -320,4 +339,20 @@ impl Link for ShmLink {
             .world
             .notify_with_custom_event_id(EventId::new(world_event::STOP));
     }
+}
+
+/// A publisher on `restore/<role>` for one agent state of `len` bytes.
+fn restore_publisher(
+    node: &services::IpcNode,
+    domain: &Domain,
+    role: &str,
+    len: usize,
+) -> Result<Slices, String> {
+    services::values(node, domain, &shm::restore_service(role))
+        .map_err(|e| e.to_string())?
+        .publisher_builder()
+        .initial_max_slice_len(len)
+        .max_loaned_samples(1)
+        .create()
+        .map_err(|e| format!("restore publisher: {e:?}"))
 }

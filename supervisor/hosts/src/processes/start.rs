@@ -226,6 +226,8 @@ impl<L: Link> MultiProcess<L> {
             all_ms = host.stats.started.as_secs_f64() * 1e3,
             "processes started"
         );
+        // After the start-up measured: the spares start while the game runs.
+        host.replenish_spares();
         Ok(host)
     }
 
@@ -328,6 +330,9 @@ impl<L: Link> MultiProcess<L> {
                 missed_in_row: 0,
                 restarts: 0,
                 crashes: 0,
+                restored_at: None,
+                spare: None,
+                spare_failures: 0,
             });
             let i = self.seats.len() - 1;
             self.seats[i].proc = self.spawn_agent(i, false)?;
@@ -354,6 +359,7 @@ impl<L: Link> MultiProcess<L> {
         if self.ctl.is_none() {
             return;
         }
+        self.stop_spares(grace);
         for i in 0..self.seats.len() {
             if self.seats[i].lost.is_none() {
                 let _ = self.link.send(i, &wire::stop_msg());

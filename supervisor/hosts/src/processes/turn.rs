@@ -259,6 +259,10 @@ impl<L: Link> Players for MultiProcess<L> {
         if let Err(e) = self.serve_requests() {
             return lost_all(asks.len(), e);
         }
+        // A seat whose spare took it over (or was ended) gets the next one
+        // here, at a tick boundary: off the restart's critical path and
+        // outside the turn's times.
+        self.replenish_spares();
         self.seq += 1;
         let seq = self.seq;
         let sent = Instant::now();
@@ -335,8 +339,12 @@ impl<L: Link> MultiProcess<L> {
         for (i, noticed) in recovering {
             if self.seats[i].answer.is_some() {
                 self.stats.recovery.record(noticed.elapsed());
+                if let Some(at) = self.seats[i].restored_at.take() {
+                    self.stats.restart_phases.answer.record(at.elapsed());
+                }
             }
         }
+
         Ok((waited, turn, restarted))
     }
 
