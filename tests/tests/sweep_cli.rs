@@ -171,6 +171,116 @@ fn shards_split_the_games_and_concatenate_to_the_whole_sweep() {
     }
 }
 
+/// The keys of a results file, in its order.
+fn keys_in_order(path: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().to_string())
+        .collect()
+}
+
+/// The summary's numbers but the wall-clock ones (`*.decision_us.*`).
+fn game_figures(summary: &str) -> Value {
+    let mut v: Value = serde_json::from_str(summary).unwrap();
+    for g in v["groups"].as_array_mut().unwrap() {
+        g["stats"]
+            .as_array_mut()
+            .unwrap()
+            .retain(|s| !s["column"].as_str().unwrap().contains(".decision_us."));
+    }
+    v
+}
+
+/// `--merge` joins the shards' files into one in the sweep's order, with
+/// the rows the output already holds: exit 1 while a shard is missing, a
+/// duplicate dropped, two trajectories of one game refused (exit 2, the
+/// output untouched), and the merged summary is the whole sweep's.
+#[test]
+fn merge_joins_shards_in_the_sweeps_order_and_refuses_two_trajectories() {
+    let dir = setup(SWEEP);
+    let d = dir.path();
+    ok(&peg(
+        &["sweep", "sweep.toml", "--out", "all.csv", "--jobs", "1"],
+        d,
+    ));
+    for k in 1..=3 {
+        let (out, shard) = (format!("s{k}.csv"), format!("{k}/3"));
+        ok(&peg(
+            &["sweep", "sweep.toml", "--out", &out, "--shard", &shard],
+            d,
+        ));
+    }
+    let merge = |parts: &[&str]| {
+        let mut a = vec!["sweep", "sweep.toml", "--out", "m.csv", "--merge"];
+        a.extend(parts);
+        peg(&a, d)
+    };
+    let o = merge(&["s1.csv", "s2.csv"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("missing"), "{}", stderr(&o));
+    let o = merge(&["s3.csv"]);
+    assert!(stdout(&o).contains("12 of 12 rows"), "{}", ok(&o));
+    assert_eq!(rows(&d.join("m.csv")), rows(&d.join("all.csv")));
+    assert_eq!(
+        keys_in_order(&d.join("m.csv")),
+        keys_in_order(&d.join("all.csv")),
+        "in the sweep's order, as one job plays it"
+    );
+    let merged = std::fs::read(d.join("m.csv")).unwrap();
+    let o = merge(&["s1.csv"]);
+    let n1 = keys_in_order(&d.join("s1.csv")).len();
+    let out = ok(&o);
+    assert!(out.contains(&format!(" {n1} duplicate")), "{out}");
+    assert_eq!(std::fs::read(d.join("m.csv")).unwrap(), merged);
+
+    // One game's trajectory changed in a copy: a different build played it.
+    let text = std::fs::read_to_string(d.join("s2.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let other = if lines[1].ends_with('0') { "1" } else { "0" };
+    lines[1] = format!("{}{other}", &lines[1][..lines[1].len() - 1]);
+    std::fs::write(d.join("other-build.csv"), lines.join("\n") + "\n").unwrap();
+    let o = merge(&["other-build.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    for needle in [
+        "two different trajectories",
+        "other-build.csv",
+        "m.csv",
+        "same binary",
+    ] {
+        assert!(stderr(&o).contains(needle), "{needle}: {}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(d.join("m.csv")).unwrap(), merged, "untouched");
+    // A file that is not there, a file of another sweep.
+    let o = merge(&["nowhere.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nowhere.csv"), "{}", stderr(&o));
+    std::fs::write(d.join("foreign.csv"), "key,seed,outcome\n1,1,reached\n").unwrap();
+    let o = merge(&["foreign.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("foreign.csv"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(d.join("m.csv")).unwrap(), merged, "untouched");
+
+    let summary = |file: &str| {
+        ok(&peg(
+            &[
+                "sweep",
+                "sweep.toml",
+                "--out",
+                file,
+                "--summary",
+                "--no-run",
+                "--json",
+            ],
+            d,
+        ))
+    };
+    assert_eq!(
+        game_figures(&summary("m.csv")),
+        game_figures(&summary("all.csv"))
+    );
+}
+
 /// A game whose terrain cannot be played refuses the sweep (exit 2,
 /// nothing written), unless `--skip-unplayable`: then it is named and left
 /// out, and the others play.

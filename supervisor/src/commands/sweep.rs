@@ -12,7 +12,6 @@
 
 use anyhow::{Context, Result, bail};
 use peg_supervisor::sweep::{self, CsvOut, Game, Summary, Sweep, SweepError};
-use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
@@ -63,6 +62,11 @@ pub struct SweepArgs {
     /// named on stderr, the others play. Useful over random terrains.
     #[arg(long)]
     pub skip_unplayable: bool,
+    /// Join these results files (the shards' CSVs) into --out instead of
+    /// playing: one row per game of this sweep, in the sweep's order, with
+    /// the rows --out already holds; exit 1 while games are missing.
+    #[arg(long, value_name = "PART.csv", num_args = 1.., conflicts_with_all = ["shard", "jobs", "no_run", "skip_unplayable"])]
+    pub merge: Vec<PathBuf>,
     /// Where the games are played: in this process (the default), or
     /// `processes`: one world and agent processes per job, kept from game
     /// to game (docs/processes.md, "Processes that stay"); the same rows.
@@ -147,6 +151,9 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     let mut games = sweep.games();
     if let Some((k, n)) = args.shard {
         games.retain(|g| g.in_shard(k, n));
+    }
+    if !args.merge.is_empty() {
+        return merge(&sweep, &games, &args, &header);
     }
     let out_name = args.out.display().to_string();
     let existing = match sweep::read_csv(&args.out, &header) {
@@ -336,6 +343,96 @@ fn play(
     Ok(failures.len())
 }
 
+/// The index of the `trajectory_hash` column.
+fn hash_column(header: &[String]) -> Option<usize> {
+    header.iter().position(|h| h == "trajectory_hash")
+}
+
+/// `--merge`: the rows of `--out` and of every part, one per game of the
+/// sweep, written over `--out` at once (a temporary file renamed), then
+/// the summary when asked for. Exit 1 while games are missing.
+fn merge(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> Result<ExitCode> {
+    let out_name = args.out.display().to_string();
+    let mut files: Vec<(String, sweep::Existing)> = Vec::new();
+    for part in &args.merge {
+        let name = part.display().to_string();
+        if !part.is_file() {
+            bail!("--merge {name}: no such results file");
+        }
+        files.push((name, sweep::read_csv(part, header)?));
+    }
+    // --out's own rows count too: merging into a file never loses rows.
+    files.push((out_name.clone(), sweep::read_csv(&args.out, header)?));
+    for (name, ex) in &files {
+        if ex.torn {
+            eprintln!("note: {name}: dropped a torn last line (a run that was stopped)");
+        }
+    }
+    let merged = sweep::in_sweep_order(
+        games,
+        files
+            .iter()
+            .flat_map(|(name, ex)| ex.rows.iter().map(move |r| (name.as_str(), r))),
+        hash_column(header),
+    )?;
+    let mut rows: Vec<Vec<String>> = vec![header.to_vec()];
+    rows.extend(
+        merged
+            .rows
+            .iter()
+            .map(|r| r.iter().map(str::to_string).collect()),
+    );
+    // Not while a `peg sweep` appends to --out: its lock is the same one.
+    let _lock = sweep::lock_results_file(&args.out)?;
+    let (dir, name) = split_path(&args.out)?;
+    crate::output::write_all_atomically(&dir, &[(&name, &sweep::encode_rows(&rows))])?;
+    let total: usize = games.iter().map(|g| g.keys.len()).sum();
+    let mut line = format!(
+        "{}: merged {} file{} into {out_name}: {} of {total} rows",
+        sweep.file,
+        args.merge.len(),
+        plural(args.merge.len()),
+        merged.rows.len()
+    );
+    if merged.duplicates > 0 {
+        let _ = write!(
+            line,
+            ", {} duplicate{} dropped",
+            merged.duplicates,
+            plural(merged.duplicates)
+        );
+    }
+    if merged.foreign > 0 {
+        let _ = write!(
+            line,
+            ", {} row{} of games not in this sweep left out",
+            merged.foreign,
+            plural(merged.foreign)
+        );
+    }
+    if args.json {
+        eprintln!("{line}");
+    } else {
+        println!("{line}");
+    }
+    if merged.missing > 0 {
+        eprintln!(
+            "{out_name}: {} row{} of this sweep missing (a shard not finished, or not merged); `peg sweep {} --out {out_name}` plays them",
+            merged.missing,
+            plural(merged.missing),
+            args.sweep.display()
+        );
+    }
+    if args.summary {
+        summary(sweep, games, args, header)?;
+    }
+    Ok(if merged.missing > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
 fn plural(n: usize) -> &'static str {
     if n == 1 { "" } else { "s" }
 }
@@ -346,28 +443,16 @@ fn summary(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -
     let out_name = args.out.display().to_string();
     let ex = sweep::read_csv(&args.out, header)?;
     // Rows in the sweep's own order (the file is in completion order), one per key.
-    let mut order: HashMap<&str, usize> = HashMap::new();
-    for g in games {
-        for k in &g.keys {
-            let n = order.len();
-            order.entry(k.as_str()).or_insert(n);
-        }
-    }
-    let mut rows: Vec<(usize, &csv::StringRecord)> = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    let mut foreign = 0usize;
-    for r in &ex.rows {
-        let key = r.get(0).unwrap_or_default();
-        match order.get(key) {
-            Some(&i) if seen.insert(i) => rows.push((i, r)),
-            Some(_) => {}
-            None => foreign += 1,
-        }
-    }
-    if foreign > 0 {
+    let merged = sweep::in_sweep_order(
+        games,
+        ex.rows.iter().map(|r| (out_name.as_str(), r)),
+        hash_column(header),
+    )?;
+    if merged.foreign > 0 {
         eprintln!(
-            "note: {out_name}: {foreign} row{} of games not in this sweep{} (another grid, or a changed base scenario?) left out of the summary",
-            plural(foreign),
+            "note: {out_name}: {} row{} of games not in this sweep{} (another grid, or a changed base scenario?) left out of the summary",
+            merged.foreign,
+            plural(merged.foreign),
             if args.shard.is_some() {
                 " or not in this shard"
             } else {
@@ -375,8 +460,7 @@ fn summary(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -
             }
         );
     }
-    rows.sort_by_key(|(i, _)| *i);
-    let rows: Vec<csv::StringRecord> = rows.into_iter().map(|(_, r)| r.clone()).collect();
+    let rows = merged.rows;
     let by: Vec<String> = if args.by.is_empty() {
         let mut by: Vec<String> = sweep.params.clone();
         if sweep.runs.is_some() {

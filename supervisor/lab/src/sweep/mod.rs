@@ -24,6 +24,7 @@
 mod assign;
 mod base;
 mod columns;
+mod merge;
 mod parse;
 mod play;
 mod store;
@@ -34,9 +35,10 @@ mod tests;
 
 pub use crate::stats::{Rate, Stat, rate, stat, t95};
 pub use columns::{AGENT_FIELDS, LEGACY_AGENT_FIELDS};
+pub use merge::{Merged, in_sweep_order};
 pub use peg_hosts::processes::Layout;
 pub use play::{run_parallel, run_parallel_with};
-pub use store::{CsvOut, Existing, encode_rows, read_csv};
+pub use store::{CsvOut, Existing, encode_rows, lock_results_file, read_csv};
 pub use summary::{GroupSummary, Summary, summarise};
 pub use terrains::Terrains;
 
@@ -116,6 +118,15 @@ pub enum SweepError {
     /// The results file was written by another sweep (other columns).
     #[error("{file}: {message}")]
     Foreign { file: String, message: String },
+    /// One game with two different trajectories in the results files.
+    #[error(
+        "game {key} has two different trajectories: {first} and {second}; were they played by two different builds of peg? Every host must run the same binary (docs/scale-out.md)"
+    )]
+    Conflict {
+        key: String,
+        first: String,
+        second: String,
+    },
     #[error("--by: {0}")]
     By(String),
 }

@@ -102,6 +102,42 @@ pub fn encode_rows(rows: &[Vec<String>]) -> Vec<u8> {
     w.into_inner().unwrap_or_default()
 }
 
+/// One writer per results file: a second `peg sweep` on the same file
+/// would append the same games again (and could cut the first one's last
+/// line as torn), and a merge would replace the file under it. An advisory
+/// lock, taken before anything is cut or written; released when the file
+/// is closed.
+fn lock(file: &std::fs::File, name: &str) -> Result<(), SweepError> {
+    // By hand (libc::flock) rather than `File::try_lock`, which needs a
+    // newer Rust than the workspace's rust-version.
+    // SAFETY: flock on a descriptor the caller owns.
+    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+        let e = std::io::Error::last_os_error();
+        return Err(if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            SweepError::Busy {
+                file: name.to_string(),
+            }
+        } else {
+            SweepError::Io {
+                file: name.to_string(),
+                source: e,
+            }
+        });
+    }
+    Ok(())
+}
+
+/// Holds the results file's lock while it is replaced as a whole (`peg
+/// sweep --merge`); `None` when there is no file yet.
+pub fn lock_results_file(path: &Path) -> Result<Option<std::fs::File>, SweepError> {
+    let name = path.display().to_string();
+    match std::fs::File::open(path) {
+        Ok(file) => lock(&file, &name).map(|()| Some(file)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(source) => Err(SweepError::Io { file: name, source }),
+    }
+}
+
 /// The results file, open for appending whole rows.
 #[derive(Debug)]
 pub struct CsvOut {
@@ -126,21 +162,7 @@ impl CsvOut {
             .append(true)
             .open(path)
             .map_err(io)?;
-        // One writer per results file: a second `peg sweep` on the same
-        // file would append the same games again (and could cut the
-        // first one's last line as torn). An advisory lock, taken before
-        // anything is cut or written; released when the file is closed.
-        // By hand (libc::flock) rather than `File::try_lock`, which needs a
-        // newer Rust than the workspace's rust-version.
-        // SAFETY: flock on a descriptor this function owns.
-        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-            let e = std::io::Error::last_os_error();
-            return Err(if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
-                SweepError::Busy { file: name }
-            } else {
-                io(e)
-            });
-        }
+        lock(&file, &name)?;
         let keep = if ex.has_header { ex.valid_len } else { 0 };
         if file.metadata().map_err(io)?.len() != keep {
             file.set_len(keep).map_err(io)?;
