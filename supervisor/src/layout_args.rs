@@ -13,8 +13,29 @@ use std::time::Duration;
 pub fn transport(t: Option<crate::commands::run::RunTransport>) -> Transport {
     match t {
         Some(crate::commands::run::RunTransport::Uds) => Transport::Uds,
+        Some(crate::commands::run::RunTransport::Zenoh) => Transport::Zenoh,
         _ => Transport::Iceoryx2,
     }
+}
+
+/// `--listen` names the endpoint of one zenoh link: it needs `--transport
+/// zenoh`, and one job (two links cannot listen on one endpoint).
+pub fn check_listen(
+    layout: &LayoutArgs,
+    transport: Option<crate::commands::run::RunTransport>,
+    jobs: usize,
+) -> Result<()> {
+    if layout.listen.is_some() {
+        anyhow::ensure!(
+            transport == Some(crate::commands::run::RunTransport::Zenoh),
+            "--listen: the endpoint of a zenoh game; give --transport zenoh too"
+        );
+        anyhow::ensure!(
+            jobs == 1,
+            "--listen: one endpoint serves one job; give --jobs 1, or leave --listen out (each job then listens on a free loopback port)"
+        );
+    }
+    Ok(())
 }
 
 /// The game id `--game` gives, checked, or a fresh one.
@@ -62,6 +83,15 @@ pub struct LayoutArgs {
     /// kill it and restart it from its state (0: never).
     #[arg(long, value_name = "N", default_value_t = 3, allow_negative_numbers = true, value_parser = crate::scenario_args::non_negative::<u32>)]
     pub max_missed: u32,
+    /// With --transport zenoh: the endpoint the supervisor listens on for
+    /// its agents, tcp/HOST:PORT (default: a free port on 127.0.0.1).
+    #[arg(long, value_name = "tcp/HOST:PORT", value_parser = parse_endpoint)]
+    pub listen: Option<String>,
+}
+
+fn parse_endpoint(s: &str) -> Result<String, String> {
+    peg_net::check_endpoint(s).map_err(|e| e.to_string())?;
+    Ok(s.to_string())
 }
 
 impl LayoutArgs {
@@ -94,6 +124,7 @@ impl LayoutArgs {
                 max_missed: self.max_missed,
                 warm_spares: false,
             },
+            listen: self.listen.clone(),
         })
     }
 }

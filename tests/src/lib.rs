@@ -61,7 +61,7 @@ pub fn assert_clean(game: &str) {
 }
 
 /// The transports a multi-process game can run over (`--transport`).
-pub const TRANSPORTS: [&str; 2] = ["iceoryx2", "uds"];
+pub const TRANSPORTS: [&str; 3] = ["iceoryx2", "uds", "zenoh"];
 
 /// The JSON a successful command printed; panics with its stderr otherwise.
 pub fn json(o: &Output, what: &str) -> Value {

@@ -35,6 +35,7 @@ fn launch(game: &str) -> Launch {
         spin: Duration::from_micros(200),
         base: peg_ipc::BASE_DIR.into(),
         restart: Default::default(),
+        listen: None,
     }
 }
 

@@ -226,7 +226,7 @@ fn bench_plays_each_transport_on_one_set_of_processes_unless_told() {
             "--games",
             "3",
             "--transport",
-            "both",
+            "all",
             "--json",
             "--attach-sides",
             "300",

@@ -35,12 +35,15 @@ use std::time::{Duration, Instant};
 mod shm_link;
 mod spare;
 mod uds;
+mod zenoh_link;
 
 /// `--transport`: how the agent talks to the supervisor.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 enum Transport {
     Iceoryx2,
     Uds,
+    /// zenoh over TCP, to a supervisor on this host or another (`--connect`).
+    Zenoh,
 }
 
 #[derive(Debug, Parser)]
@@ -108,6 +111,14 @@ struct Args {
     /// With --transport uds: the supervisor's socket to connect to.
     #[arg(long, value_name = "PATH", required_if_eq("transport", "uds"))]
     socket: Option<PathBuf>,
+    /// With --transport zenoh: the supervisor's endpoint, tcp/HOST:PORT
+    /// (its `peg run --transport zenoh --listen`).
+    #[arg(
+        long,
+        value_name = "tcp/HOST:PORT",
+        required_if_eq("transport", "zenoh")
+    )]
+    connect: Option<String>,
     /// Test hook: at the first decision on tick N or later, answer with a
     /// message that cannot be read instead of the move.
     #[arg(long, value_name = "N", hide = true)]
@@ -135,6 +146,7 @@ fn main() -> ExitCode {
     let ran = match args.transport {
         Transport::Iceoryx2 => shm_link::run(&args),
         Transport::Uds => uds::run(&args),
+        Transport::Zenoh => zenoh_link::run(&args),
     };
     // Every node and port is dropped by now.
     let game = (args.transport == Transport::Iceoryx2).then_some(args.game.as_str());
@@ -419,6 +431,12 @@ impl GameText {
             networks: None,
             preload,
         })
+    }
+
+    /// At a NEXT over zenoh: the next game's scenario is the copy in its
+    /// terrain frames, which follow every NEXT there.
+    fn next_from_terrain(&mut self) {
+        self.file = None;
     }
 
     /// At a NEXT: the next game's scenario from the folder's file.

@@ -1,5 +1,5 @@
-//! The Unix-socket transport's schema (`docs/processes.md`, "UDS
-//! transport"): the same turn protocol as the shared-memory one, as serde
+//! The stream transports' schema, Unix sockets and zenoh (`docs/processes.md`,
+//! "UDS transport", "zenoh transport"): the same turn protocol as the shared-memory one, as serde
 //! messages encoded with bincode, one message per length-prefixed frame
 //! (the framing is `peg_ipc::uds`).
 //!
@@ -49,6 +49,28 @@ pub enum ToSupervisor {
     Move(MoveMsg),
     /// Learning modes, in answer to FINISH: the learner as a value file.
     Learned(Vec<u8>),
+    /// zenoh only, before anything else (repeated until the terrain
+    /// comes): the agent asks for its seat. Over a socket the connection
+    /// itself says it. Last of the variants, so that the others keep
+    /// their bincode tags.
+    Join(Join),
+}
+
+/// An agent's request for a seat over zenoh: the supervisor refuses one of
+/// another protocol version or game, and one for a seat already taken.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Join {
+    pub protocol: u32,
+    pub game: String,
+    pub role: String,
+    /// This process's id, in the supervisor's log of who took the seat.
+    pub pid: u32,
+    /// The key chunk of this process's own keys (its zenoh session id):
+    /// the seat is then spoken on `peg/<game>/<role>/<holder>/...` only.
+    pub holder: String,
+    /// `--resume`: it comes to continue from the supervisor's copy of the
+    /// state (a restart), not to start the game.
+    pub resume: bool,
 }
 
 /// [`TerrainHeader`] as a serde message.

@@ -20,5 +20,5 @@ pub mod watcher;
 
 pub use processes::{
     Launch, Link, MultiProcess, ProcessError, ProcessSet, Processes, ShmLink, Transport, TurnStats,
-    UdsHost, UdsLink, play, play_with,
+    UdsHost, UdsLink, ZenohHost, ZenohLink, play, play_with,
 };

@@ -19,7 +19,12 @@ use std::time::Duration;
 pub enum Transport {
     Iceoryx2,
     Uds,
+    /// zenoh over TCP on loopback.
+    Zenoh,
+    /// iceoryx2 and uds.
     Both,
+    /// iceoryx2, uds and zenoh.
+    All,
 }
 
 #[derive(Debug, clap::Args)]
@@ -101,13 +106,20 @@ pub fn run(args: BenchArgs) -> Result<ExitCode> {
         std::process::id(),
         t.as_micros() % 1_000_000_000
     );
+    if args.layout.listen.is_some() {
+        anyhow::bail!(
+            "--listen: peg bench's zenoh games listen on free loopback ports of their own"
+        );
+    }
     let opts = BenchOptions {
         games: args.games,
         attach_sides: args.attach_sides.clone(),
         transports: match args.transport {
             Transport::Iceoryx2 => vec![Tr::Iceoryx2],
             Transport::Uds => vec![Tr::Uds],
+            Transport::Zenoh => vec![Tr::Zenoh],
             Transport::Both => vec![Tr::Iceoryx2, Tr::Uds],
+            Transport::All => vec![Tr::Iceoryx2, Tr::Uds, Tr::Zenoh],
         },
         launch: args
             .layout

@@ -120,10 +120,10 @@ const WATCH_QUIET: Duration = Duration::from_secs(1);
 /// `peg ctl watch`: the game's states until it ends (or the user stops).
 fn watch(game: &str, base: &Path, lines: bool) -> Result<ExitCode> {
     let status = request(game, base, "status")?;
-    if status["transport"].as_str() == Some("uds") {
+    if let Some(t @ ("uds" | "zenoh")) = status["transport"].as_str() {
         bail!(
-            "game `{game}` runs over Unix sockets: only an iceoryx2 game has a world \
-             publishing its state (start it without --transport uds to watch it)"
+            "game `{game}` runs over {t}: only an iceoryx2 game has a world \
+             publishing its state (start it without --transport {t} to watch it)"
         );
     }
     let watcher = StateWatcher::open(game, Instant::now() + WATCH_ATTACH)?;

@@ -182,6 +182,7 @@ fn layout(args: &LearnArgs) -> Result<Layout> {
     if args.in_process {
         return Ok(Layout::InProcess);
     }
+    crate::layout_args::check_listen(&args.layout, args.transport, 1)?;
     peg_ipc::install_stop_signals();
     let launch = args.layout.launch(
         &crate::layout_args::game_id(args.game.as_deref())?,

@@ -38,8 +38,9 @@ pub struct RunArgs {
     #[command(flatten)]
     pub layout: crate::layout_args::LayoutArgs,
     /// The transport between the processes: iceoryx2 shared memory (the
-    /// default) or Unix domain sockets (uds: no world process; restarts
-    /// and `peg ctl` alike; same result).
+    /// default), Unix domain sockets (uds: no world process; restarts
+    /// and `peg ctl` alike; same result) or zenoh over TCP (zenoh: as uds,
+    /// agents may be on other hosts; --listen, docs/processes.md).
     #[arg(long, value_enum, value_name = "TRANSPORT")]
     pub transport: Option<RunTransport>,
     /// Keep a warm spare process per agent, started ahead, that takes the
@@ -92,6 +93,8 @@ pub struct RunArgs {
 pub enum RunTransport {
     Iceoryx2,
     Uds,
+    /// zenoh over TCP: agents on this host or others (--listen).
+    Zenoh,
 }
 
 pub fn run(args: RunArgs) -> Result<ExitCode> {
@@ -188,20 +191,28 @@ fn check_args(args: &RunArgs, scenario: &Scenario) -> Result<()> {
         bail!("--deadline-ms: must be at least 1");
     }
     let in_process = args.in_process || !args.snapshot.is_empty() || args.watch;
-    if args.warm_spares && (args.transport == Some(RunTransport::Uds) || in_process) {
+    let stream = matches!(
+        args.transport,
+        Some(RunTransport::Uds | RunTransport::Zenoh)
+    );
+    let name = if args.transport == Some(RunTransport::Zenoh) {
+        "zenoh"
+    } else {
+        "uds"
+    };
+    if args.warm_spares && (stream || in_process) {
         bail!(
             "--warm-spares: spares wait beside agent processes over iceoryx2; --transport \
-             uds has none, and --in-process, --snapshot and --watch run the game in process"
+             uds and zenoh have none, and --in-process, --snapshot and --watch run the game in process"
         );
     }
-    if args.transport == Some(RunTransport::Uds)
-        && (args.in_process || !args.snapshot.is_empty() || args.watch)
-    {
+    if stream && (args.in_process || !args.snapshot.is_empty() || args.watch) {
         bail!(
-            "--transport uds: connects agent processes, but --in-process, --snapshot and \
+            "--transport {name}: connects agent processes, but --in-process, --snapshot and \
              --watch run the game in process"
         );
     }
+    crate::layout_args::check_listen(&args.layout, args.transport, 1)?;
     Ok(())
 }
 

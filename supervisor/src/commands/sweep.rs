@@ -145,6 +145,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
     if (args.transport.is_some() || args.game.is_some()) && args.layout != SweepLayout::Processes {
         bail!("--transport and --game: name agent processes; give --layout processes too");
     }
+    crate::layout_args::check_listen(&args.processes, args.transport, jobs)?;
     let new_layout = layout_maker(&args)?;
     let sweep = Sweep::load(&args.sweep, args.dem.as_deref())?;
     let mut header = sweep.header();

@@ -46,6 +46,7 @@ mod spare;
 mod start;
 mod turn;
 mod uds;
+mod zenoh;
 
 use ctl::CtlServer;
 pub use ctl::ctl_request;
@@ -57,9 +58,12 @@ pub use restart::SPARE_TOOK_OVER;
 pub use series::{Layout, ProcessSet, Processes};
 pub use shm::ShmLink;
 pub use uds::UdsLink;
+pub use zenoh::ZenohLink;
 
 /// The host over Unix sockets (`--transport uds`).
 pub type UdsHost = MultiProcess<UdsLink>;
+/// The host over zenoh.
+pub type ZenohHost = MultiProcess<ZenohLink>;
 
 use peg_agent::{AgentState, Observation};
 use peg_game::game::{GameError, Host, Timing};
@@ -128,6 +132,9 @@ pub enum ProcessError {
     EmptyCommand(String),
     #[error(transparent)]
     Game(#[from] GameError),
+    /// The zenoh transport: a session or port that could not be had.
+    #[error("{0}")]
+    Net(String),
 }
 
 /// The programs to start, each a full command line (program and its own
@@ -199,6 +206,9 @@ pub struct Launch {
     pub base: PathBuf,
     /// What to do when an agent process dies (`docs/processes.md`, "Restarts").
     pub restart: RestartPolicy,
+    /// `--transport zenoh`: the endpoint the supervisor listens on
+    /// (`tcp/HOST:PORT`); `None`, a free port on loopback.
+    pub listen: Option<String>,
 }
 
 /// Restarts of agent processes that die or hang during a game: each is

@@ -4,7 +4,7 @@
 //! link. It plays the turns through [`peg_game::game::play_on`]
 //! ([`play_with`]), so a game gives the same result over either.
 
-use super::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink};
+use super::{Launch, Link, MultiProcess, ProcessError, ShmLink, TurnStats, UdsLink, ZenohLink};
 use peg_game::game::{GameOptions, GameReport, play_on, referee_for};
 use peg_world::{Scenario, Terrain};
 use std::time::{Duration, Instant};
@@ -14,6 +14,8 @@ use std::time::{Duration, Instant};
 pub enum Transport {
     Iceoryx2,
     Uds,
+    /// zenoh over TCP: agents on this host or others (`Launch::listen`).
+    Zenoh,
 }
 
 impl Transport {
@@ -22,6 +24,7 @@ impl Transport {
         match self {
             Transport::Iceoryx2 => "iceoryx2",
             Transport::Uds => "uds",
+            Transport::Zenoh => "zenoh",
         }
     }
 }
@@ -38,6 +41,7 @@ pub fn play(
     match transport {
         Transport::Iceoryx2 => play_with::<ShmLink>(scenario, terrain, label, opts, launch),
         Transport::Uds => play_with::<UdsLink>(scenario, terrain, label, opts, launch),
+        Transport::Zenoh => play_with::<ZenohLink>(scenario, terrain, label, opts, launch),
     }
 }
 

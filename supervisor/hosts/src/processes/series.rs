@@ -284,6 +284,7 @@ impl<L: Link> ProcessSet<L> {
 pub enum Processes {
     Iceoryx2(Box<ProcessSet<ShmLink>>),
     Uds(Box<ProcessSet<UdsLink>>),
+    Zenoh(Box<ProcessSet<ZenohLink>>),
 }
 
 impl Processes {
@@ -292,6 +293,7 @@ impl Processes {
         match transport {
             Transport::Iceoryx2 => Processes::Iceoryx2(Box::new(ProcessSet::new(launch))),
             Transport::Uds => Processes::Uds(Box::new(ProcessSet::new(launch))),
+            Transport::Zenoh => Processes::Zenoh(Box::new(ProcessSet::new(launch))),
         }
     }
 
@@ -306,6 +308,7 @@ impl Processes {
         match self {
             Processes::Iceoryx2(set) => set.play(scenario, terrain, label, opts),
             Processes::Uds(set) => set.play(scenario, terrain, label, opts),
+            Processes::Zenoh(set) => set.play(scenario, terrain, label, opts),
         }
     }
 
@@ -314,6 +317,7 @@ impl Processes {
         match self {
             Processes::Iceoryx2(set) => set.host()?.timing(role).cloned(),
             Processes::Uds(set) => set.host()?.timing(role).cloned(),
+            Processes::Zenoh(set) => set.host()?.timing(role).cloned(),
         }
     }
 
@@ -323,6 +327,7 @@ impl Processes {
         let (game, procs) = match self {
             Processes::Iceoryx2(set) => set.host().map(|h| (h.game_id(), h.running()))?,
             Processes::Uds(set) => set.host().map(|h| (h.game_id(), h.running()))?,
+            Processes::Zenoh(set) => set.host().map(|h| (h.game_id(), h.running()))?,
         };
         Some((game.to_string(), procs))
     }
@@ -332,6 +337,7 @@ impl Processes {
         match self {
             Processes::Iceoryx2(set) => set.sets,
             Processes::Uds(set) => set.sets,
+            Processes::Zenoh(set) => set.sets,
         }
     }
 
@@ -340,6 +346,7 @@ impl Processes {
         match self {
             Processes::Iceoryx2(set) => set.shutdown(),
             Processes::Uds(set) => set.shutdown(),
+            Processes::Zenoh(set) => set.shutdown(),
         }
     }
 }

@@ -198,6 +198,8 @@ impl Link for UdsLink {
             Ok(Some(frame)) => match uds::decode::<ToSupervisor>(frame) {
                 Ok(ToSupervisor::Move(m)) => Inbound::Move(m),
                 Ok(ToSupervisor::Learned(b)) => Inbound::Learned(b),
+                // A zenoh join has no place on a socket.
+                Ok(ToSupervisor::Join(_)) => Inbound::Garbage("a join over a socket".into()),
                 Err(e) => Inbound::Garbage(e.to_string()),
             },
             Ok(None) | Err(FrameError::Stopped) => {
@@ -227,7 +229,7 @@ impl Link for UdsLink {
 
 /// The terrain as the agents get it: its header and its bytes (the
 /// shared-memory layout, the scenario's text at the end).
-fn terrain_frames(
+pub(super) fn terrain_frames(
     scenario_text: &str,
     terrain: &Terrain,
 ) -> Result<(TerrainHello, Vec<u8>), ProcessError> {

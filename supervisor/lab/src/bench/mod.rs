@@ -40,6 +40,7 @@ use peg_game::result::DecisionUs;
 use peg_hosts::Transport;
 use peg_hosts::processes::{
     Launch, Link, MultiProcess, ProcessError, Processes, ShmLink, StartPhases, TurnStats, UdsLink,
+    ZenohLink,
 };
 use peg_learner::Learner;
 use peg_world::scenario::AgentRole;
@@ -239,6 +240,10 @@ impl Sets {
                 let played = play_processes::<UdsLink>(s, terrain, label, opts, launch, roles)?;
                 return Ok((played, false));
             }
+            Sets::Fresh(Transport::Zenoh) => {
+                let played = play_processes::<ZenohLink>(s, terrain, label, opts, launch, roles)?;
+                return Ok((played, false));
+            }
         };
         let sets = set.sets();
         let (report, stats) = set.play(s, terrain, label, opts)?;
@@ -431,6 +436,7 @@ fn attach_times(
             let ms = match transport {
                 Transport::Iceoryx2 => attach::<ShmLink>(&s, &terrain, &launch)?,
                 Transport::Uds => attach::<UdsLink>(&s, &terrain, &launch)?,
+                Transport::Zenoh => attach::<ZenohLink>(&s, &terrain, &launch)?,
             };
             attach_ms[k].insert(side.to_string(), ms);
         }

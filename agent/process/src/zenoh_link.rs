@@ -1,0 +1,270 @@
+//! `peg-agent --transport zenoh --connect tcp/HOST:PORT`: the same agent
+//! over zenoh, on this host or another (`docs/processes.md`, "zenoh
+//! transport"). It joins its seat (a `Join` repeated until the terrain
+//! comes), takes the terrain header and bytes (the shared-memory layout,
+//! checked against the header's digest), then as over a socket: the start
+//! values or the state to resume from, observations answered with moves,
+//! and after each NEXT the next game's terrain frames. Messages are
+//! `peg_protocol::uds`, one per zenoh sample.
+
+use super::{
+    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
+};
+use anyhow::{Context, Result, bail};
+use peg_net::{Inbox, Session};
+use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
+use peg_protocol::uds::{self, Join, TerrainBuf, ToAgent, ToSupervisor};
+use std::time::{Duration, Instant};
+
+/// How often a join is repeated until the terrain comes.
+const JOIN_EVERY: Duration = Duration::from_millis(50);
+
+pub fn run(args: &Args) -> Result<()> {
+    if args.spare {
+        bail!("--spare needs --transport iceoryx2 (a spare over zenoh is not kept)");
+    }
+    let endpoint = args
+        .connect
+        .as_deref()
+        .context("--transport zenoh needs --connect tcp/HOST:PORT")?;
+    let timeout = Duration::from_millis(args.attach_timeout_ms);
+    let attach_deadline = Instant::now() + timeout;
+    let preload = Preload::start();
+
+    // Attach: the session and ports, then from the terrain header's
+    // arrival to the view ready (as over a socket, not the wait for the
+    // supervisor to answer the join).
+    let attach_started = Instant::now();
+    let session = peg_net::connect(endpoint, timeout)?;
+    let role = args.role.name();
+    let holder = peg_net::session_id(&session);
+    let inbox = Inbox::default();
+    let key = |to_agent| peg_net::seat_key(&args.game, role, &holder, to_agent);
+    let _sub = inbox.subscribe(&session, key(true), 0)?;
+    let publisher = peg_net::publisher(&session, key(false))?;
+    let joins = peg_net::publisher(&session, peg_net::join_key(&args.game, role))?;
+    let mut link = ZenohLink {
+        inbox,
+        publisher,
+        joins,
+        spin: Duration::from_micros(args.spin_us),
+        _session: session,
+    };
+    let setup = attach_started.elapsed();
+    let join = Join {
+        protocol: shm::PROTOCOL,
+        game: args.game.clone(),
+        role: role.to_string(),
+        pid: std::process::id(),
+        holder: holder.clone(),
+        resume: args.resume,
+    };
+    let Some((mut header, mut buf, arrived)) = link.join(&join, attach_deadline, endpoint)? else {
+        return Ok(());
+    };
+    let mut game = GameText::first(args, std::path::Path::new(""), preload)?;
+    let (view, agent, rates, attach) = attach_agent(
+        &header,
+        buf.bytes(),
+        args,
+        setup,
+        arrived,
+        " (zenoh)",
+        &mut game,
+    )?;
+    let learns = rates.is_some();
+    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
+    // Next games: the terrain frames follow every NEXT, with the scenario.
+    while let Served::Next(m) = served {
+        let started = Instant::now();
+        game.next_from_terrain();
+        let deadline = Instant::now() + timeout;
+        match link.receive_terrain(deadline)? {
+            Some((h, b, _)) => (header, buf) = (h, b),
+            None => bail!("the next game's terrain did not come within {timeout:?}"),
+        }
+        served = serve_next(
+            &mut link,
+            &m,
+            &mut game,
+            (&header, buf.bytes()),
+            learns,
+            started,
+            args,
+        )?;
+    }
+    Ok(())
+}
+
+/// The agent's end: its seat's two keys. Field order is drop order: the
+/// ports before the session.
+struct ZenohLink {
+    inbox: Inbox,
+    publisher: peg_net::Publisher<'static>,
+    joins: peg_net::Publisher<'static>,
+    spin: Duration,
+    _session: Session,
+}
+
+impl ZenohLink {
+    fn send(&mut self, m: &ToSupervisor) -> Result<()> {
+        let mut out = Vec::new();
+        uds::encode_into(m, &mut out);
+        Ok(peg_net::put(&self.publisher, out)?)
+    }
+
+    /// The next sample until `deadline`: spinning for `spin`, then in
+    /// slices that look at the stop flag. `None`: the deadline passed or
+    /// a stop was asked for (the caller tells which).
+    fn next_sample(&mut self, deadline: Instant, spin: Duration) -> Option<Vec<u8>> {
+        let spin_until = Instant::now() + spin;
+        loop {
+            if let Some((_, _, b)) = self.inbox.try_next() {
+                return Some(b);
+            }
+            let now = Instant::now();
+            if now >= deadline || peg_ipc::stop_requested() {
+                return None;
+            }
+            if now < spin_until {
+                std::thread::yield_now();
+                continue;
+            }
+            if let Some((_, _, b)) = self.inbox.next((deadline - now).min(peg_ipc::WAIT_SLICE)) {
+                return Some(b);
+            }
+        }
+    }
+
+    fn recv(&mut self, deadline: Instant, spin: Duration) -> Result<Option<ToAgent>> {
+        match self.next_sample(deadline, spin) {
+            Some(b) => Ok(Some(uds::decode(&b)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Joins the seat: the join again every [`JOIN_EVERY`] until the
+    /// terrain comes. `None`: told to stop.
+    fn join(
+        &mut self,
+        join: &Join,
+        deadline: Instant,
+        endpoint: &str,
+    ) -> Result<Option<(shm::TerrainHeader, TerrainBuf, Instant)>> {
+        loop {
+            let mut out = Vec::new();
+            uds::encode_into(&ToSupervisor::Join(join.clone()), &mut out);
+            peg_net::put(&self.joins, out)?;
+            let slice = (Instant::now() + JOIN_EVERY).min(deadline);
+            if let Some(t) = self.receive_terrain(slice)? {
+                return Ok(Some(t));
+            }
+            if peg_ipc::stop_requested() {
+                return Ok(None);
+            }
+            if Instant::now() >= deadline {
+                bail!(
+                    "no terrain from the supervisor at {endpoint} for the {} of game {} within the attach timeout: \
+                     another game, a seat already taken, or another protocol version (the supervisor's log says which)",
+                    join.role,
+                    join.game
+                );
+            }
+        }
+    }
+
+    /// The terrain frames (the header, then the raw bytes), `None` if they
+    /// did not begin by `deadline`; then also when the header arrived.
+    fn receive_terrain(
+        &mut self,
+        deadline: Instant,
+    ) -> Result<Option<(shm::TerrainHeader, TerrainBuf, Instant)>> {
+        let Some(first) = self.next_sample(deadline, Duration::ZERO) else {
+            return Ok(None);
+        };
+        let arrived = Instant::now();
+        let ToAgent::Terrain(hello) = uds::decode(&first)? else {
+            bail!("expected the terrain from the supervisor");
+        };
+        let header = hello.header()?;
+        let until = Instant::now() + Duration::from_secs(60);
+        let bytes = self
+            .next_sample(until, Duration::ZERO)
+            .context("the terrain's bytes did not follow its header")?;
+        if bytes.len() != header.len() {
+            bail!(
+                "the terrain's bytes are {} long where its header says {}",
+                bytes.len(),
+                header.len()
+            );
+        }
+        let mut buf = TerrainBuf::zeroed(header.len());
+        buf.bytes_mut().copy_from_slice(&bytes);
+        Ok(Some((header, buf, arrived)))
+    }
+}
+
+impl Link for ZenohLink {
+    fn say(&mut self, m: &MoveMsg) -> Result<()> {
+        self.send(&ToSupervisor::Move(*m))
+    }
+
+    fn say_garbage(&mut self) -> Result<()> {
+        Ok(peg_net::put(&self.publisher, vec![0xee; 40])?)
+    }
+
+    fn send_learned(&mut self, bytes: &[u8]) -> Result<()> {
+        self.send(&ToSupervisor::Learned(bytes.to_vec()))
+    }
+
+    fn receive_bytes(&mut self, what: Bytes, deadline: Instant) -> Result<Received<Vec<u8>>> {
+        let msg = self.recv(deadline, self.spin)?;
+        if msg.is_none() && peg_ipc::stop_requested() {
+            return Ok(Received::Stopped);
+        }
+        Ok(match (what, msg) {
+            (_, None) => Received::TimedOut,
+            (Bytes::Values, Some(ToAgent::Values(b))) => Received::Got(b),
+            (Bytes::Restore, Some(ToAgent::Restore(len))) => {
+                if len > uds::MAX_STATE {
+                    bail!(
+                        "a state of {len} bytes, more than the {} allowed",
+                        uds::MAX_STATE
+                    );
+                }
+                match self.next_sample(deadline, Duration::ZERO) {
+                    Some(b) if b.len() as u64 == len => Received::Got(b),
+                    Some(b) => bail!("a state of {} bytes where {len} were announced", b.len()),
+                    None => Received::TimedOut,
+                }
+            }
+            (Bytes::Values, Some(_)) => bail!("expected the start values after the hello"),
+            (Bytes::Restore, Some(_)) => bail!("expected the state to resume from after the hello"),
+        })
+    }
+
+    fn next_obs(&mut self, deadline: Instant) -> Result<Received<ObsMsg>> {
+        let Some(msg) = self.recv(deadline, self.spin)? else {
+            return Ok(if peg_ipc::stop_requested() {
+                Received::Stopped
+            } else {
+                Received::TimedOut
+            });
+        };
+        let mut m = observation(msg)?;
+        // Keep only the newest request, up to a NEXT: the terrain follows it.
+        while m.kind != obs_kind::NEXT
+            && let Some(msg) = self.recv(Instant::now(), Duration::ZERO)?
+        {
+            m = observation(msg)?;
+        }
+        Ok(Received::Got(m))
+    }
+}
+
+fn observation(msg: ToAgent) -> Result<ObsMsg> {
+    match msg {
+        ToAgent::Obs(m) => Ok(m),
+        _ => bail!("expected an observation from the supervisor"),
+    }
+}

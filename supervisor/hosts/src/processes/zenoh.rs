@@ -1,0 +1,301 @@
+//! The zenoh link (`--transport zenoh`; `docs/processes.md`, "zenoh
+//! transport"): agents on this host or on others reach the supervisor's
+//! zenoh session at its `--listen` endpoint. An agent asks for its seat
+//! with a `Join` on `peg/<game>/<role>/join`, repeated until the terrain
+//! comes (a sample sent before the other side's subscription is known is
+//! lost); the join names the agent's own key chunk (its session id), and
+//! from then on the seat is spoken on `peg/<game>/<role>/<holder>/agent`
+//! (supervisor → agent) and `.../supervisor` (agent → supervisor) only, so
+//! that a second process for the seat neither hears the game nor mixes
+//! its moves in. The messages are the Unix sockets' bincode messages
+//! (`peg_protocol::uds`), one per sample; the raw frames (terrain, a
+//! restarted agent's state) are one sample each.
+//!
+//! As over sockets there is no world process: the supervisor's own build
+//! of the terrain goes to each agent when it joins. A join of another
+//! protocol version, another game or a taken seat is refused and logged
+//! with the endpoint. At a NEXT the terrain frames always follow: they
+//! carry the next game's scenario, and a far agent has no game folder to
+//! read it from. The game's local folder (`/tmp/peg-uds-<h>-<pid>/`) holds
+//! `ctl.sock`.
+
+use super::link::{Bytes, Inbound, Link};
+use super::uds::terrain_frames;
+use super::{Launch, ProcessError};
+use peg_ipc::Waited;
+use peg_ipc::uds::{self as ipc_uds, SocketDir};
+use peg_net::{Inbox, NetError, Session};
+use peg_protocol::shm::{self, ObsMsg};
+use peg_protocol::uds::{self, Join, TerrainHello, ToAgent, ToSupervisor};
+use peg_world::Terrain;
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// One seat: its subscription, and the process that holds it.
+struct ZenohSeat {
+    role: String,
+    _keys: peg_net::Subscriber<()>,
+    /// The holder's key chunk, its pid, and the publisher to it.
+    holder: Option<(String, u32, peg_net::Publisher<'static>)>,
+    /// The holder's messages, in order.
+    queue: VecDeque<Vec<u8>>,
+    /// Joins not looked at yet.
+    joins: VecDeque<Join>,
+}
+
+/// The zenoh link. Field order is drop order: the ports, the session, then
+/// the folder.
+pub struct ZenohLink {
+    seats: Vec<ZenohSeat>,
+    inbox: Inbox,
+    hello: TerrainHello,
+    bytes: Vec<u8>,
+    game: String,
+    endpoint: String,
+    session: Session,
+    dir: SocketDir,
+}
+
+fn net_err(e: NetError) -> ProcessError {
+    ProcessError::Net(e.to_string())
+}
+
+impl ZenohLink {
+    /// The endpoint agents connect to.
+    pub fn endpoint(&self) -> &str {
+        &self.endpoint
+    }
+
+    fn put(&mut self, seat: usize, bytes: Vec<u8>) -> Result<(), String> {
+        let (_, _, to) = self.seats[seat].holder.as_ref().ok_or("not joined")?;
+        peg_net::put(to, bytes).map_err(|e| e.to_string())
+    }
+
+    fn send_msg(&mut self, seat: usize, msg: &ToAgent) -> Result<(), String> {
+        let mut out = Vec::new();
+        uds::encode_into(msg, &mut out);
+        self.put(seat, out)
+    }
+
+    fn send_terrain(&mut self, seat: usize) -> Result<(), String> {
+        self.send_msg(seat, &ToAgent::Terrain(self.hello.clone()))?;
+        self.put(seat, self.bytes.clone())
+    }
+
+    /// Files one sample: a join, a message of the seat's holder, or
+    /// neither (another process's messages, our own to the agent).
+    fn file(&mut self, (seat, key, bytes): peg_net::Sample) {
+        let Some(s) = self.seats.get_mut(seat) else {
+            return;
+        };
+        if key == peg_net::join_key(&self.game, &s.role) {
+            match uds::decode::<ToSupervisor>(&bytes) {
+                Ok(ToSupervisor::Join(j)) => s.joins.push_back(j),
+                _ => tracing::warn!(role = %s.role, "a join that cannot be read, ignored"),
+            }
+        } else if let Some((holder, _, _)) = &s.holder
+            && key == peg_net::seat_key(&self.game, &s.role, holder, false)
+        {
+            s.queue.push_back(bytes);
+        } else if key.ends_with("/supervisor") {
+            tracing::debug!(role = %s.role, %key, "a message from a process that does not hold the seat, ignored");
+        }
+    }
+
+    /// Files what arrived.
+    fn pump(&mut self) {
+        while let Some(sample) = self.inbox.try_next() {
+            self.file(sample);
+        }
+    }
+
+    /// Whether a join can take `seat`: logged and `false` when it is refused.
+    fn accept_join(&self, seat: usize, j: &Join) -> bool {
+        let s = &self.seats[seat];
+        let refuse = |why: String| {
+            tracing::warn!(role = %s.role, pid = j.pid, endpoint = %self.endpoint, "refused a seat: {why}");
+            false
+        };
+        if j.protocol != shm::PROTOCOL {
+            return refuse(format!(
+                "protocol {} where this supervisor speaks {}",
+                j.protocol,
+                shm::PROTOCOL
+            ));
+        }
+        if j.game != self.game || j.role != s.role {
+            return refuse(format!("it asked for {} of game {}", j.role, j.game));
+        }
+        if j.holder.is_empty() || j.holder.contains(['/', '*', '$', '#', '?']) {
+            return refuse(format!("`{}` is not a key chunk", j.holder));
+        }
+        true
+    }
+
+    /// Joins for a held seat: the holder's own still in flight, or another
+    /// process's, refused.
+    fn refuse_joins(&mut self, seat: usize) {
+        let s = &mut self.seats[seat];
+        let held = s.holder.as_ref().map(|(h, pid, _)| (h.clone(), *pid));
+        while let Some(j) = s.joins.pop_front() {
+            if held.as_ref().is_none_or(|(h, _)| *h != j.holder) {
+                tracing::warn!(
+                    role = %s.role, pid = j.pid, holder = ?held.as_ref().map(|(_, p)| p),
+                    endpoint = %self.endpoint, "refused a seat: it is taken"
+                );
+            }
+        }
+    }
+}
+
+impl Link for ZenohLink {
+    const WORLD: bool = false;
+    const NAME: &'static str = "zenoh";
+
+    fn open(launch: &Launch, scenario_text: &str, terrain: &Terrain) -> Result<Self, ProcessError> {
+        let dir = SocketDir::create(&launch.game, std::path::Path::new(ipc_uds::SOCKET_BASE))?;
+        let endpoint = match &launch.listen {
+            Some(e) => e.clone(),
+            None => peg_net::free_loopback_endpoint().map_err(net_err)?,
+        };
+        let session = peg_net::listen(&endpoint).map_err(net_err)?;
+        let (hello, bytes) = terrain_frames(scenario_text, terrain)?;
+        Ok(ZenohLink {
+            seats: Vec::new(),
+            inbox: Inbox::default(),
+            hello,
+            bytes,
+            game: launch.game.clone(),
+            endpoint,
+            session,
+            dir,
+        })
+    }
+
+    fn next_game(
+        &mut self,
+        scenario_text: &str,
+        terrain: &Terrain,
+        _terrain_changed: bool,
+    ) -> Result<(), ProcessError> {
+        (self.hello, self.bytes) = terrain_frames(scenario_text, terrain)?;
+        Ok(())
+    }
+
+    /// The terrain frames follow every NEXT: they carry the scenario.
+    fn send_next(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
+        self.send_msg(seat, &ToAgent::Obs(*msg))?;
+        self.send_terrain(seat)
+    }
+
+    fn ctl_socket(&self) -> PathBuf {
+        self.dir.path().join("ctl.sock")
+    }
+
+    fn open_seat(&mut self, role: &str, _learns: bool) -> Result<Vec<String>, ProcessError> {
+        let seat = self.seats.len();
+        let keys = self
+            .inbox
+            .subscribe(&self.session, peg_net::seat_keys(&self.game, role), seat)
+            .map_err(net_err)?;
+        self.seats.push(ZenohSeat {
+            role: role.to_string(),
+            _keys: keys,
+            holder: None,
+            queue: VecDeque::new(),
+            joins: VecDeque::new(),
+        });
+        Ok(vec![
+            "--transport".into(),
+            "zenoh".into(),
+            "--connect".into(),
+            self.endpoint.clone(),
+        ])
+    }
+
+    fn reset_seat(&mut self, seat: usize) {
+        self.pump();
+        let s = &mut self.seats[seat];
+        s.holder = None;
+        s.queue.clear();
+        s.joins.clear();
+    }
+
+    /// Waits for a join of the seat, then sends the joined process the terrain.
+    fn connect(
+        &mut self,
+        seat: usize,
+        deadline: Instant,
+        give_up: &mut dyn FnMut() -> bool,
+    ) -> Result<Waited, String> {
+        loop {
+            self.pump();
+            while let Some(j) = self.seats[seat].joins.pop_front() {
+                if !self.accept_join(seat, &j) {
+                    continue;
+                }
+                let key = peg_net::seat_key(&self.game, &j.role, &j.holder, true);
+                let to = peg_net::publisher(&self.session, key).map_err(|e| e.to_string())?;
+                let s = &mut self.seats[seat];
+                tracing::debug!(role = %s.role, pid = j.pid, holder = %j.holder, "seat joined");
+                s.holder = Some((j.holder, j.pid, to));
+                s.queue.clear();
+                self.send_terrain(seat)?;
+                return Ok(Waited::Ready);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(Waited::TimedOut);
+            }
+            if give_up() {
+                return Ok(Waited::Stopped);
+            }
+            if let Some(sample) = self.inbox.next((deadline - now).min(peg_ipc::WAIT_SLICE)) {
+                self.file(sample);
+            }
+        }
+    }
+
+    fn send(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
+        self.send_msg(seat, &ToAgent::Obs(*msg))
+    }
+
+    fn send_bytes(&mut self, seat: usize, what: Bytes, bytes: &[u8]) -> Result<(), String> {
+        match what {
+            Bytes::Values => self.send_msg(seat, &ToAgent::Values(bytes.to_vec())),
+            Bytes::Restore => {
+                self.send_msg(seat, &ToAgent::Restore(bytes.len() as u64))?;
+                self.put(seat, bytes.to_vec())
+            }
+        }
+    }
+
+    fn receive(&mut self, seat: usize) -> Result<Option<Inbound>, String> {
+        self.pump();
+        self.refuse_joins(seat);
+        let Some(bytes) = self.seats[seat].queue.pop_front() else {
+            return Ok(None);
+        };
+        Ok(Some(match uds::decode::<ToSupervisor>(&bytes) {
+            Ok(ToSupervisor::Move(m)) => Inbound::Move(m),
+            Ok(ToSupervisor::Learned(b)) => Inbound::Learned(b),
+            Ok(ToSupervisor::Join(_)) => Inbound::Garbage("a join where an answer belongs".into()),
+            Err(e) => Inbound::Garbage(e.to_string()),
+        }))
+    }
+
+    fn block(&mut self, seats: &[usize], timeout: Duration) -> Result<(), String> {
+        self.pump();
+        if seats
+            .iter()
+            .any(|&i| self.seats.get(i).is_some_and(|s| !s.queue.is_empty()))
+        {
+            return Ok(());
+        }
+        if let Some(sample) = self.inbox.next(timeout) {
+            self.file(sample);
+        }
+        Ok(())
+    }
+}
