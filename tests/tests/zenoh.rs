@@ -200,3 +200,59 @@ fn bad_endpoints_and_an_unreachable_supervisor_are_clear_errors() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("tcp/HOST:PORT"), "{}", stderr(&o));
 }
+
+/// `--terrain-cache DIR`: the first game's agents keep the layers, the
+/// next game's take them from there (only the scenario crosses); a cached
+/// copy that does not match its digest is removed, the whole terrain sent
+/// after all and kept again; every game is the in-process one.
+#[test]
+fn agents_with_a_terrain_cache_take_the_layers_from_it_and_check_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let agent = format!(
+        "{} --terrain-cache {}",
+        bin("peg-agent").display(),
+        cache.display()
+    );
+    let base = ["run", "--preset", "sim10", "--seed", "5", "--json"];
+    let inproc = json(
+        &peg(&[&base[..], &["--in-process"]].concat(), dir.path()),
+        "in process",
+    );
+    let play = |name: &str| {
+        let game = game_id(name);
+        let o = Command::new(bin("peg"))
+            .args(base)
+            .args(["--transport", "zenoh", "--game", &game])
+            .args(["--evader-cmd", &agent, "--pursuer-cmd", &agent])
+            .env("RUST_LOG", "info")
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert_no_leftovers(&game);
+        let v = json(&o, name);
+        assert_eq!(v["trajectory_hash"], inproc["trajectory_hash"], "{name}");
+        stderr(&o)
+    };
+    let first = play("cache-1");
+    let files: Vec<_> = std::fs::read_dir(&cache)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let kept = std::fs::read(&files[0]).unwrap();
+    assert!(!first.contains("terrain layers from the cache"), "{first}");
+    let second = play("cache-2");
+    assert!(second.contains("terrain layers from the cache"), "{second}");
+    // A cached copy gone bad: one byte changed, the length kept.
+    let mut bad = kept.clone();
+    bad[kept.len() / 2] ^= 0xff;
+    std::fs::write(&files[0], &bad).unwrap();
+    let third = play("cache-3");
+    assert!(
+        third.contains("joining again without the cached terrain"),
+        "{third}"
+    );
+    assert_eq!(std::fs::read(&files[0]).unwrap(), kept, "kept again, whole");
+}

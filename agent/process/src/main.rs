@@ -119,6 +119,11 @@ struct Args {
         required_if_eq("transport", "zenoh")
     )]
     connect: Option<String>,
+    /// With --transport zenoh: keep the terrains' layers in DIR, by digest,
+    /// so that the next process on this host (a restart, the other role, a
+    /// later game) gets only the scenario over the network.
+    #[arg(long, value_name = "DIR", requires = "connect")]
+    terrain_cache: Option<PathBuf>,
     /// Test hook: at the first decision on tick N or later, answer with a
     /// message that cannot be read instead of the move.
     #[arg(long, value_name = "N", hide = true)]

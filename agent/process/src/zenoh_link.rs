@@ -6,6 +6,13 @@
 //! values or the state to resume from, observations answered with moves,
 //! and after each NEXT the next game's terrain frames. Messages are
 //! `peg_protocol::uds`, one per zenoh sample.
+//!
+//! With `--terrain-cache DIR` the layers of every terrain received are
+//! kept as `DIR/<digest>.layers` and the join lists the newest digests
+//! there: the supervisor then sends only the scenario after the header,
+//! and the layers come from the file (checked against the digest; a file
+//! that does not match is removed and the agent fails, so that its
+//! restart gets the whole terrain).
 
 use super::{
     Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
@@ -18,6 +25,12 @@ use std::time::{Duration, Instant};
 
 /// How often a join is repeated until the terrain comes.
 const JOIN_EVERY: Duration = Duration::from_millis(50);
+
+/// A cached terrain that cannot be used (missing, or not matching its
+/// digest: removed): the agent joins again without it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct CacheProblem(String);
 
 pub fn run(args: &Args) -> Result<()> {
     if args.spare {
@@ -51,15 +64,23 @@ pub fn run(args: &Args) -> Result<()> {
         _session: session,
     };
     let setup = attach_started.elapsed();
-    let join = Join {
+    let cache = args
+        .terrain_cache
+        .as_deref()
+        .map(TerrainCache::open)
+        .transpose()?;
+    let mut join = Join {
         protocol: shm::PROTOCOL,
         game: args.game.clone(),
         role: role.to_string(),
         pid: std::process::id(),
         holder: holder.clone(),
         resume: args.resume,
+        have: cache.as_ref().map(TerrainCache::have).unwrap_or_default(),
     };
-    let Some((mut header, mut buf, arrived)) = link.join(&join, attach_deadline, endpoint)? else {
+    let Some((mut header, mut buf, arrived)) =
+        link.join(&mut join, attach_deadline, endpoint, cache.as_ref())?
+    else {
         return Ok(());
     };
     let mut game = GameText::first(args, std::path::Path::new(""), preload)?;
@@ -79,7 +100,7 @@ pub fn run(args: &Args) -> Result<()> {
         let started = Instant::now();
         game.next_from_terrain();
         let deadline = Instant::now() + timeout;
-        match link.receive_terrain(deadline)? {
+        match link.receive_terrain(deadline, Some((&header, &buf)), cache.as_ref())? {
             Some((h, b, _)) => (header, buf) = (h, b),
             None => bail!("the next game's terrain did not come within {timeout:?}"),
         }
@@ -147,17 +168,26 @@ impl ZenohLink {
     /// terrain comes. `None`: told to stop.
     fn join(
         &mut self,
-        join: &Join,
+        join: &mut Join,
         deadline: Instant,
         endpoint: &str,
+        cache: Option<&TerrainCache>,
     ) -> Result<Option<(shm::TerrainHeader, TerrainBuf, Instant)>> {
         loop {
             let mut out = Vec::new();
             uds::encode_into(&ToSupervisor::Join(join.clone()), &mut out);
             peg_net::put(&self.joins, out)?;
             let slice = (Instant::now() + JOIN_EVERY).min(deadline);
-            if let Some(t) = self.receive_terrain(slice)? {
-                return Ok(Some(t));
+            match self.receive_terrain(slice, None, cache) {
+                Ok(Some(t)) => return Ok(Some(t)),
+                Ok(None) => {}
+                // The supervisor resends the whole terrain to a join of
+                // its holder that no longer lists the digest.
+                Err(e) if e.downcast_ref::<CacheProblem>().is_some() => {
+                    tracing::warn!(role = %join.role, error = %e, "joining again without the cached terrain");
+                    join.have.clear();
+                }
+                Err(e) => return Err(e),
             }
             if peg_ipc::stop_requested() {
                 return Ok(None);
@@ -173,11 +203,14 @@ impl ZenohLink {
         }
     }
 
-    /// The terrain frames (the header, then the raw bytes), `None` if they
-    /// did not begin by `deadline`; then also when the header arrived.
+    /// The terrain frames (the header, then the raw bytes, or only the
+    /// scenario when the layers are `last`'s or in `cache`), `None` if
+    /// they did not begin by `deadline`; then also when the header arrived.
     fn receive_terrain(
         &mut self,
         deadline: Instant,
+        last: Option<(&shm::TerrainHeader, &TerrainBuf)>,
+        cache: Option<&TerrainCache>,
     ) -> Result<Option<(shm::TerrainHeader, TerrainBuf, Instant)>> {
         let Some(first) = self.next_sample(deadline, Duration::ZERO) else {
             return Ok(None);
@@ -188,19 +221,139 @@ impl ZenohLink {
         };
         let header = hello.header()?;
         let until = Instant::now() + Duration::from_secs(60);
-        let bytes = self
+        let raw = self
             .next_sample(until, Duration::ZERO)
             .context("the terrain's bytes did not follow its header")?;
-        if bytes.len() != header.len() {
+        let (len, tail) = (header.len(), header.scenario_len as usize);
+        let digest = header.digest_str().to_string();
+        let mut buf = TerrainBuf::zeroed(len);
+        let from_cache = if raw.len() == len {
+            buf.bytes_mut().copy_from_slice(&raw);
+            false
+        } else if raw.len() == tail {
+            let layers = len - tail;
+            match last {
+                // A NEXT on the same terrain: the layers in hand.
+                Some((h, b)) if h.digest_str() == digest && h.cells() == header.cells() => {
+                    buf.bytes_mut()[..layers].copy_from_slice(&b.bytes()[..layers]);
+                    buf.bytes_mut()[layers..].copy_from_slice(&raw);
+                    return Ok(Some((header, buf, arrived)));
+                }
+                _ => {}
+            }
+            let cached = cache.and_then(|c| c.load(&digest)).ok_or_else(|| {
+                CacheProblem(format!(
+                    "the supervisor sent only the scenario, but terrain {digest} is in no cache here"
+                ))
+            })?;
+            if cached.len() != layers {
+                if let Some(c) = cache {
+                    c.forget(&digest);
+                }
+                return Err(CacheProblem(format!(
+                    "the cached terrain {digest} is {} bytes, not {layers}: removed",
+                    cached.len()
+                ))
+                .into());
+            }
+            buf.bytes_mut()[..layers].copy_from_slice(&cached);
+            buf.bytes_mut()[layers..].copy_from_slice(&raw);
+            true
+        } else {
             bail!(
-                "the terrain's bytes are {} long where its header says {}",
-                bytes.len(),
-                header.len()
+                "the terrain's bytes are {} long where its header says {len} (or {tail} for the scenario alone)",
+                raw.len()
             );
+        };
+        // Checked against its digest, whichever way the layers came.
+        let (view, _) = shm::terrain_view(&header, buf.bytes())?;
+        if view.digest() != digest {
+            if from_cache {
+                if let Some(c) = cache {
+                    c.forget(&digest);
+                }
+                return Err(CacheProblem(format!(
+                    "the cached layers of terrain {digest} do not give its digest: removed"
+                ))
+                .into());
+            }
+            bail!("the terrain's layers do not give its digest {digest}");
         }
-        let mut buf = TerrainBuf::zeroed(header.len());
-        buf.bytes_mut().copy_from_slice(&bytes);
+        if from_cache {
+            tracing::info!(%digest, "terrain layers from the cache");
+        } else if let Some(c) = cache {
+            c.store(&digest, &buf.bytes()[..len - tail]);
+        }
         Ok(Some((header, buf, arrived)))
+    }
+}
+
+/// The terrains' layers kept on this host (`--terrain-cache DIR`), one
+/// file per digest: `DIR/<digest>.layers`, written whole (a temporary
+/// renamed), so that another process reads the old state or the new.
+struct TerrainCache {
+    dir: std::path::PathBuf,
+}
+
+impl TerrainCache {
+    fn open(dir: &std::path::Path) -> Result<TerrainCache> {
+        std::fs::create_dir_all(dir).with_context(|| {
+            format!(
+                "--terrain-cache {}: cannot create the folder",
+                dir.display()
+            )
+        })?;
+        Ok(TerrainCache {
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    fn path(&self, digest: &str) -> std::path::PathBuf {
+        self.dir.join(format!("{digest}.layers"))
+    }
+
+    /// The digests held, newest first, at most `uds::MAX_CACHED`.
+    fn have(&self) -> Vec<String> {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return Vec::new();
+        };
+        let mut found: Vec<(std::time::SystemTime, String)> = entries
+            .flatten()
+            .filter_map(|e| {
+                let name = e.file_name().into_string().ok()?;
+                let digest = name.strip_suffix(".layers")?;
+                let hex = digest.len() == 64 && digest.bytes().all(|b| b.is_ascii_hexdigit());
+                let modified = e.metadata().and_then(|m| m.modified()).ok()?;
+                hex.then(|| (modified, digest.to_string()))
+            })
+            .collect();
+        found.sort_by(|a, b| b.cmp(a));
+        found
+            .into_iter()
+            .take(uds::MAX_CACHED)
+            .map(|(_, d)| d)
+            .collect()
+    }
+
+    fn load(&self, digest: &str) -> Option<Vec<u8>> {
+        std::fs::read(self.path(digest)).ok()
+    }
+
+    /// Keeps `layers`; a cache that cannot be written is logged, not an error.
+    fn store(&self, digest: &str, layers: &[u8]) {
+        let path = self.path(digest);
+        let tmp = self
+            .dir
+            .join(format!(".{digest}.{}.tmp", std::process::id()));
+        let written = std::fs::write(&tmp, layers).and_then(|()| std::fs::rename(&tmp, &path));
+        if let Err(e) = written {
+            let _ = std::fs::remove_file(&tmp);
+            tracing::warn!(path = %path.display(), error = %e, "could not keep the terrain in the cache");
+        }
+    }
+
+    fn forget(&self, digest: &str) {
+        let _ = std::fs::remove_file(self.path(digest));
     }
 }
 

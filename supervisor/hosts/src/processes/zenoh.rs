@@ -42,6 +42,8 @@ struct ZenohSeat {
     queue: VecDeque<Vec<u8>>,
     /// Joins not looked at yet.
     joins: VecDeque<Join>,
+    /// The holder was sent only the scenario: it said it had the layers.
+    tail_only: bool,
 }
 
 /// The zenoh link. Field order is drop order: the ports, the session, then
@@ -78,9 +80,16 @@ impl ZenohLink {
         self.put(seat, out)
     }
 
-    fn send_terrain(&mut self, seat: usize) -> Result<(), String> {
+    /// The terrain header, then its bytes, or only the scenario at their
+    /// end when the agent has the layers (`layers_there`: in its cache, or
+    /// from the last game).
+    fn send_terrain(&mut self, seat: usize, layers_there: bool) -> Result<(), String> {
         self.send_msg(seat, &ToAgent::Terrain(self.hello.clone()))?;
-        self.put(seat, self.bytes.clone())
+        let raw = match layers_there {
+            true => self.bytes[self.bytes.len() - self.hello.scenario_len as usize..].to_vec(),
+            false => self.bytes.clone(),
+        };
+        self.put(seat, raw)
     }
 
     /// Files one sample: a join, a message of the seat's holder, or
@@ -133,19 +142,30 @@ impl ZenohLink {
         true
     }
 
-    /// Joins for a held seat: the holder's own still in flight, or another
-    /// process's, refused.
-    fn refuse_joins(&mut self, seat: usize) {
+    /// Joins for a held seat: the holder's own still in flight (or, when
+    /// its cached copy failed, asking for the whole terrain after all), or
+    /// another process's, refused.
+    fn refuse_joins(&mut self, seat: usize) -> Result<(), String> {
+        let digest = self.hello.digest.clone();
         let s = &mut self.seats[seat];
         let held = s.holder.as_ref().map(|(h, pid, _)| (h.clone(), *pid));
+        let mut resend = false;
         while let Some(j) = s.joins.pop_front() {
-            if held.as_ref().is_none_or(|(h, _)| *h != j.holder) {
-                tracing::warn!(
+            match &held {
+                Some((h, _)) if *h == j.holder => {
+                    resend |= s.tail_only && !j.have.contains(&digest);
+                }
+                _ => tracing::warn!(
                     role = %s.role, pid = j.pid, holder = ?held.as_ref().map(|(_, p)| p),
                     endpoint = %self.endpoint, "refused a seat: it is taken"
-                );
+                ),
             }
         }
+        if resend {
+            s.tail_only = false;
+            self.send_terrain(seat, false)?;
+        }
+        Ok(())
     }
 }
 
@@ -183,10 +203,11 @@ impl Link for ZenohLink {
         Ok(())
     }
 
-    /// The terrain frames follow every NEXT: they carry the scenario.
+    /// The terrain frames follow every NEXT: they carry the scenario, and
+    /// the layers only when the terrain changed (`msg.x` is 1).
     fn send_next(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
         self.send_msg(seat, &ToAgent::Obs(*msg))?;
-        self.send_terrain(seat)
+        self.send_terrain(seat, msg.x == 0)
     }
 
     fn ctl_socket(&self) -> PathBuf {
@@ -205,6 +226,7 @@ impl Link for ZenohLink {
             holder: None,
             queue: VecDeque::new(),
             joins: VecDeque::new(),
+            tail_only: false,
         });
         Ok(vec![
             "--transport".into(),
@@ -220,6 +242,7 @@ impl Link for ZenohLink {
         s.holder = None;
         s.queue.clear();
         s.joins.clear();
+        s.tail_only = false;
     }
 
     /// Waits for a join of the seat, then sends the joined process the terrain.
@@ -239,9 +262,11 @@ impl Link for ZenohLink {
                 let to = peg_net::publisher(&self.session, key).map_err(|e| e.to_string())?;
                 let s = &mut self.seats[seat];
                 tracing::debug!(role = %s.role, pid = j.pid, holder = %j.holder, "seat joined");
+                let cached = j.have.contains(&self.hello.digest);
                 s.holder = Some((j.holder, j.pid, to));
                 s.queue.clear();
-                self.send_terrain(seat)?;
+                s.tail_only = cached;
+                self.send_terrain(seat, cached)?;
                 return Ok(Waited::Ready);
             }
             let now = Instant::now();
@@ -273,7 +298,7 @@ impl Link for ZenohLink {
 
     fn receive(&mut self, seat: usize) -> Result<Option<Inbound>, String> {
         self.pump();
-        self.refuse_joins(seat);
+        self.refuse_joins(seat)?;
         let Some(bytes) = self.seats[seat].queue.pop_front() else {
             return Ok(None);
         };
