@@ -60,6 +60,29 @@ pub fn assert_clean(game: &str) {
     assert!(left.is_empty(), "game {game} left {left:?}");
 }
 
+/// Nothing of `game` is left: no socket folder (UDS and zenoh games keep
+/// their control socket there), no iceoryx2 files.
+pub fn assert_no_leftovers(game: &str) {
+    let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
+    assert!(dirs.is_empty(), "game {game} left {dirs:?}");
+    assert_clean(game);
+}
+
+/// A `peg sweep --summary --json` without its wall-clock columns
+/// (`*.decision_us.*`): what two runs of the same games must agree on.
+pub fn summary_without_timings(summary: &str) -> Value {
+    let mut v: Value = serde_json::from_str(summary).expect("a summary as JSON");
+    for g in v["groups"].as_array_mut().expect("groups") {
+        g["stats"].as_array_mut().expect("stats").retain(|s| {
+            !s["column"]
+                .as_str()
+                .unwrap_or_default()
+                .contains(".decision_us.")
+        });
+    }
+    v
+}
+
 /// The transports a multi-process game can run over (`--transport`).
 pub const TRANSPORTS: [&str; 3] = ["iceoryx2", "uds", "zenoh"];
 

@@ -10,7 +10,6 @@
 //! scheduler's daemons can be had there. As root a missing package fails it.
 
 use peg_tests::{bin, peg, stderr, stdout};
-use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -214,18 +213,6 @@ fn wait_for(limit: Duration, what: &str, mut done: impl FnMut() -> bool) {
     }
 }
 
-/// A summary without its wall-clock columns (`*.decision_us.*`).
-fn game_figures(summary: &str) -> Value {
-    let mut v: Value = serde_json::from_str(summary).unwrap();
-    for g in v["groups"].as_array_mut().unwrap() {
-        g["stats"]
-            .as_array_mut()
-            .unwrap()
-            .retain(|s| !s["column"].as_str().unwrap().contains(".decision_us."));
-    }
-    v
-}
-
 #[test]
 fn a_sweep_as_a_slurm_job_array_merges_to_the_local_sweep() {
     if let Some(why) = unavailable() {
@@ -309,7 +296,10 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_local_sweep() {
     );
     assert!(local.status.success(), "{}", stderr(&local));
     let merged_summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    assert_eq!(game_figures(&merged_summary), game_figures(&stdout(&local)));
+    assert_eq!(
+        peg_tests::summary_without_timings(&merged_summary),
+        peg_tests::summary_without_timings(&stdout(&local))
+    );
     // The same games in the same order: each row's key and trajectory.
     let games_of = |text: String| -> Vec<(String, String)> {
         text.lines()

@@ -180,18 +180,6 @@ fn keys_in_order(path: &Path) -> Vec<String> {
         .collect()
 }
 
-/// The summary's numbers but the wall-clock ones (`*.decision_us.*`).
-fn game_figures(summary: &str) -> Value {
-    let mut v: Value = serde_json::from_str(summary).unwrap();
-    for g in v["groups"].as_array_mut().unwrap() {
-        g["stats"]
-            .as_array_mut()
-            .unwrap()
-            .retain(|s| !s["column"].as_str().unwrap().contains(".decision_us."));
-    }
-    v
-}
-
 /// `--merge` joins the shards' files into one in the sweep's order, with
 /// the rows the output already holds: exit 1 while a shard is missing, a
 /// duplicate dropped, two trajectories of one game refused (exit 2, the
@@ -276,8 +264,8 @@ fn merge_joins_shards_in_the_sweeps_order_and_refuses_two_trajectories() {
         ))
     };
     assert_eq!(
-        game_figures(&summary("m.csv")),
-        game_figures(&summary("all.csv"))
+        peg_tests::summary_without_timings(&summary("m.csv")),
+        peg_tests::summary_without_timings(&summary("all.csv"))
     );
 }
 

@@ -6,16 +6,9 @@
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::{TRANSPORTS, agent_cmd, assert_clean, game_id, json, peg, stderr, untimed};
+use peg_tests::{TRANSPORTS, agent_cmd, assert_no_leftovers, game_id, json, peg, stderr, untimed};
 use serde_json::Value;
 use std::path::Path;
-
-/// Nothing of `game` is left: no socket folder, no iceoryx2 files.
-fn assert_no_leftovers(game: &str) {
-    let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
-    assert!(dirs.is_empty(), "game {game} left {dirs:?}");
-    assert_clean(game);
-}
 
 #[test]
 fn the_same_game_over_unix_sockets_in_process_and_iceoryx2() {

@@ -7,19 +7,12 @@
 //! every transport (`peg_tests::TRANSPORTS`: restarts.rs, series.rs,
 //! uds.rs).
 
-use peg_tests::{assert_clean, bin, game_id, json, peg, stderr, untimed};
-use std::path::Path;
+use peg_tests::{assert_no_leftovers, bin, game_id, json, peg, stderr, untimed};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 fn free_endpoint() -> String {
     peg_net::free_loopback_endpoint().unwrap()
-}
-
-fn assert_no_leftovers(game: &str) {
-    let dirs = peg_ipc::uds::socket_dirs(game, Path::new(peg_ipc::uds::SOCKET_BASE));
-    assert!(dirs.is_empty(), "game {game} left {dirs:?}");
-    assert_clean(game);
 }
 
 #[test]
