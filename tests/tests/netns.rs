@@ -2,7 +2,8 @@
 //! a veth pair, the supervisor in one and the agents in the other (each
 //! agent started as `ip netns exec AGENTS peg-agent`), talking zenoh over
 //! TCP across the pair (`docs/processes.md`, "zenoh transport"). The game
-//! is the in-process one; with `tc netem` delay and loss on the link it
+//! is the in-process one, also when an agent dies over there and is
+//! started there again; with `tc netem` delay and loss on the link it
 //! still is when the deadlines allow, and counts missed deadlines when they
 //! do not; a link cut mid-game is a counted fault that ends the game, never
 //! a hung supervisor. The namespaces are removed whatever happens.
@@ -94,12 +95,13 @@ impl Net {
             &self.endpoint(),
             "--game",
             game,
-            "--evader-cmd",
-            &agent,
             "--pursuer-cmd",
             &agent,
         ] {
             a.push(s.to_string());
+        }
+        if !extra.contains(&"--evader-cmd") {
+            a.extend(["--evader-cmd".to_string(), agent.clone()]);
         }
         a.extend(extra.iter().map(|s| s.to_string()));
         a
@@ -159,6 +161,19 @@ fn agents_in_another_namespace_play_the_in_process_game_with_and_without_netem()
     let game = game_id("netns-same");
     let over = json(&net.run(&game, &[]), "across the veth pair");
     assert_eq!(over["trajectory_hash"], expected);
+    // An agent that dies over there is started there again and resumes.
+    let game = game_id("netns-crash");
+    let crashing = format!(
+        "ip netns exec {} {} --crash-at-tick 40",
+        net.agents,
+        bin("peg-agent").display()
+    );
+    let crashed = json(
+        &net.run(&game, &["--evader-cmd", &crashing]),
+        "a crash across the pair",
+    );
+    assert_eq!(crashed["trajectory_hash"], expected);
+    assert_eq!(crashed["agents"]["evader"]["restarts"], 1, "{crashed}");
 
     let netem = Command::new("tc")
         .args(["-n", &net.agents, "qdisc", "add", "dev", &net.agents_dev])
