@@ -37,6 +37,20 @@ fn warm_spares_take_over_killed_and_restarted_agents_and_change_nothing() {
             // The spares have had 20 ticks (over 100 ms) to start.
             seen_spares = spares_of(id);
             assert_eq!(seen_spares.len(), 2, "one spare per agent");
+            // `peg ctl status` lists them.
+            let listed: Vec<u32> = peg_tests::status(id).unwrap()["spares"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| {
+                    assert_eq!(p["state"], "spare", "{p}");
+                    p["pid"].as_u64().unwrap() as u32
+                })
+                .collect();
+            let (mut a, mut b) = (listed, seen_spares.clone());
+            a.sort();
+            b.sort();
+            assert_eq!(a, b, "peg ctl status lists the spares");
             signal(pid_of(status, "evader"), "-KILL");
             // The next spare starts at the next tick boundary; then a
             // restart asked for hands the seat to it too.

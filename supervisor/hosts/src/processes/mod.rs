@@ -260,10 +260,12 @@ pub struct ProcessInfo {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Status {
     pub game: String,
-    /// `iceoryx2` or `uds`: a watcher needs iceoryx2 (the world's `state`).
+    /// `iceoryx2`, `uds` or `zenoh`: a watcher needs iceoryx2 (the world's `state`).
     pub transport: &'static str,
     pub tick: u32,
     pub processes: Vec<ProcessInfo>,
+    /// The warm spares waiting (`--warm-spares`), state `spare`; empty without.
+    pub spares: Vec<ProcessInfo>,
 }
 
 /// An agent's seat: its process and its numbers (its messages go

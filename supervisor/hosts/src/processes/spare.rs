@@ -43,6 +43,22 @@ impl<L: Link> MultiProcess<L> {
                 }
             }
         }
+        self.show_spares();
+    }
+
+    /// `peg ctl status`'s list of spares: the seats' spares now.
+    fn show_spares(&self) {
+        let spares = self
+            .seats
+            .iter()
+            .filter_map(|s| s.spare.as_ref())
+            .map(|p| ProcessInfo {
+                role: p.role.clone(),
+                pid: p.child.id(),
+                state: "spare".into(),
+            })
+            .collect();
+        self.status.lock().expect("status lock").spares = spares;
     }
 
     fn spawn_spare(&self, i: usize) -> Result<Proc, ProcessError> {
@@ -58,6 +74,7 @@ impl<L: Link> MultiProcess<L> {
     /// none or the one it had is gone (reaped and counted).
     pub(super) fn take_spare(&mut self, i: usize) -> Option<Proc> {
         let mut spare = self.seats[i].spare.take()?;
+        self.show_spares();
         let told = spare.poll().is_none()
             && spare
                 .stdin
@@ -77,6 +94,7 @@ impl<L: Link> MultiProcess<L> {
         if let Some(mut spare) = self.seats[i].spare.take() {
             spare.kill();
         }
+        self.show_spares();
     }
 
     /// Ends every spare: their input closed, they leave cleanly (nodes and
@@ -87,6 +105,7 @@ impl<L: Link> MultiProcess<L> {
             .iter_mut()
             .filter_map(|s| s.spare.take())
             .collect();
+        self.show_spares();
         for s in &mut spares {
             drop(s.stdin.take());
         }

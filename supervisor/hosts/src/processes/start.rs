@@ -251,6 +251,7 @@ impl<L: Link> MultiProcess<L> {
                 pid: std::process::id(),
                 state: "starting".into(),
             }],
+            spares: Vec::new(),
         }));
         let requests = Arc::new(Mutex::new(Vec::new()));
         let ctl = CtlServer::start(&link.ctl_socket(), status.clone(), requests.clone())?;
