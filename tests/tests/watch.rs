@@ -142,15 +142,17 @@ fn watching_a_game_that_is_not_running_or_not_iceoryx2_is_refused() {
     assert!(stderr(&o).contains("is not running"), "{}", stderr(&o));
     assert_clean(&id);
 
-    let id = game_id("watch-uds");
-    let mut game = StartedGame::start(&id, &["--transport", "uds", "--turn-delay-ms", "5"]);
-    game.at_tick(1);
-    let o = peg(&["ctl", "--game", &id, "watch", "--lines"], dir.path());
-    // Stopped, not killed: a killed supervisor's socket folder would stay
-    // in /tmp until the next UDS game removed it.
-    signal(game.child.id(), "-TERM");
-    let _ = game.child.wait();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("Unix sockets"), "{}", stderr(&o));
-    assert_clean(&id);
+    for (transport, over) in [("uds", "Unix sockets"), ("zenoh", "over zenoh")] {
+        let id = game_id(&format!("watch-{transport}"));
+        let mut game = StartedGame::start(&id, &["--transport", transport, "--turn-delay-ms", "5"]);
+        game.at_tick(1);
+        let o = peg(&["ctl", "--game", &id, "watch", "--lines"], dir.path());
+        // Stopped, not killed: a killed supervisor's socket folder would
+        // stay in /tmp until the next such game removed it.
+        signal(game.child.id(), "-TERM");
+        let _ = game.child.wait();
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(over), "{}", stderr(&o));
+        peg_tests::assert_no_leftovers(&id);
+    }
 }

@@ -121,8 +121,9 @@ const WATCH_QUIET: Duration = Duration::from_secs(1);
 fn watch(game: &str, base: &Path, lines: bool) -> Result<ExitCode> {
     let status = request(game, base, "status")?;
     if let Some(t @ ("uds" | "zenoh")) = status["transport"].as_str() {
+        let over = if t == "uds" { "Unix sockets" } else { "zenoh" };
         bail!(
-            "game `{game}` runs over {t}: only an iceoryx2 game has a world \
+            "game `{game}` runs over {over}: only an iceoryx2 game has a world \
              publishing its state (start it without --transport {t} to watch it)"
         );
     }
