@@ -288,6 +288,48 @@ fn serve(
     }
 }
 
+/// A terrain as a stream link (UDS, zenoh) received it: its header and
+/// its bytes in an aligned buffer.
+type StreamTerrain = (TerrainHeader, peg_protocol::uds::TerrainBuf);
+
+/// The games of a stream link (UDS, zenoh): the first on the terrain it
+/// attached with (`arrived`: when its header came), then after each NEXT
+/// the next one, on what `next_terrain` takes for it (`None`: the last
+/// game's terrain; it also readies `game`'s scenario).
+fn serve_games<L: Link>(
+    link: &mut L,
+    args: &Args,
+    mut game: GameText,
+    (mut header, mut buf): StreamTerrain,
+    (setup, arrived, over): (Duration, Instant, &str),
+    mut next_terrain: impl FnMut(
+        &mut L,
+        &ObsMsg,
+        &mut GameText,
+        &StreamTerrain,
+    ) -> Result<Option<StreamTerrain>>,
+) -> Result<()> {
+    let (view, agent, rates, attach) =
+        attach_agent(&header, buf.bytes(), args, setup, arrived, over, &mut game)?;
+    let learns = rates.is_some();
+    let mut served = serve(link, view, agent, rates, attach, args, args.resume)?;
+    while let Served::Next(m) = served {
+        let started = Instant::now();
+        let last = (header, buf);
+        (header, buf) = next_terrain(link, &m, &mut game, &last)?.unwrap_or(last);
+        served = serve_next(
+            link,
+            &m,
+            &mut game,
+            (&header, buf.bytes()),
+            learns,
+            started,
+            args,
+        )?;
+    }
+    Ok(())
+}
+
 /// A next game on this process, either transport: the agent of the
 /// game folder's scenario on the terrain (its header and bytes), its
 /// hello saying how long the reset took since `started`, then [`serve`].

@@ -6,9 +6,7 @@
 //! continue from; then observations, each answered with a MOVE. Messages
 //! are `peg_protocol::uds` frames.
 
-use super::{
-    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
-};
+use super::{Args, Bytes, GameText, Link, Preload, Received, serve_games};
 use anyhow::{Context, Result, bail};
 use peg_ipc::uds::{FrameError, Framed, connect};
 use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
@@ -132,45 +130,32 @@ fn serve_uds(args: &Args) -> Result<()> {
     let stream = connect(path).with_context(|| format!("connecting to {}", path.display()))?;
     let mut link = Framed::new(stream, uds::MAX_FRAME);
     let setup = attach_started.elapsed();
-    let (mut header, mut buf, arrived) = receive_terrain(&mut link, attach_deadline, timeout)?;
+    let (header, buf, arrived) = receive_terrain(&mut link, attach_deadline, timeout)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    let mut game = GameText::first(args, &dir, preload)?;
-    let (view, agent, rates, attach) = attach_agent(
-        &header,
-        buf.bytes(),
-        args,
-        setup,
-        arrived,
-        " (uds)",
-        &mut game,
-    )?;
+    let game = GameText::first(args, &dir, preload)?;
     let mut link = UdsLink {
         link,
         timeout,
         spin: Duration::from_micros(args.spin_us),
     };
-    let learns = rates.is_some();
-    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
     // Next games on this process: the scenario from the socket folder and,
     // when the terrain changed, the terrain frames that follow the NEXT.
-    while let Served::Next(m) = served {
-        let started = Instant::now();
+    let next_terrain = |l: &mut UdsLink, m: &ObsMsg, game: &mut GameText, _: &_| {
         game.next(&dir)?;
-        if m.x != 0 {
-            let deadline = Instant::now() + timeout;
-            (header, buf, _) = receive_terrain(&mut link.link, deadline, timeout)?;
+        if m.x == 0 {
+            return Ok(None);
         }
-        served = serve_next(
-            &mut link,
-            &m,
-            &mut game,
-            (&header, buf.bytes()),
-            learns,
-            started,
-            args,
-        )?;
-    }
-    Ok(())
+        let (h, b, _) = receive_terrain(&mut l.link, Instant::now() + timeout, timeout)?;
+        Ok(Some((h, b)))
+    };
+    serve_games(
+        &mut link,
+        args,
+        game,
+        (header, buf),
+        (setup, arrived, " (uds)"),
+        next_terrain,
+    )
 }
 
 /// The terrain frames (the header, then the raw bytes into an aligned

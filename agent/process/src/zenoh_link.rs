@@ -14,9 +14,7 @@
 //! that does not match is removed and the agent fails, so that its
 //! restart gets the whole terrain).
 
-use super::{
-    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
-};
+use super::{Args, Bytes, GameText, Link, Preload, Received, serve_games};
 use anyhow::{Context, Result, bail};
 use peg_net::{Inbox, Session};
 use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
@@ -75,46 +73,31 @@ pub fn run(args: &Args) -> Result<()> {
         role: role.to_string(),
         pid: std::process::id(),
         holder: holder.clone(),
-        resume: args.resume,
         have: cache.as_ref().map(TerrainCache::have).unwrap_or_default(),
     };
-    let Some((mut header, mut buf, arrived)) =
+    let Some((header, buf, arrived)) =
         link.join(&mut join, attach_deadline, endpoint, cache.as_ref())?
     else {
         return Ok(());
     };
-    let mut game = GameText::first(args, std::path::Path::new(""), preload)?;
-    let (view, agent, rates, attach) = attach_agent(
-        &header,
-        buf.bytes(),
-        args,
-        setup,
-        arrived,
-        " (zenoh)",
-        &mut game,
-    )?;
-    let learns = rates.is_some();
-    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
+    let game = GameText::first(args, std::path::Path::new(""), preload)?;
     // Next games: the terrain frames follow every NEXT, with the scenario.
-    while let Served::Next(m) = served {
-        let started = Instant::now();
+    let next_terrain = |l: &mut ZenohLink, _: &ObsMsg, game: &mut GameText, last: &_| {
         game.next_from_terrain();
-        let deadline = Instant::now() + timeout;
-        match link.receive_terrain(deadline, Some((&header, &buf)), cache.as_ref())? {
-            Some((h, b, _)) => (header, buf) = (h, b),
+        let (h, b) = last;
+        match l.receive_terrain(Instant::now() + timeout, Some((h, b)), cache.as_ref())? {
+            Some((h, b, _)) => Ok(Some((h, b))),
             None => bail!("the next game's terrain did not come within {timeout:?}"),
         }
-        served = serve_next(
-            &mut link,
-            &m,
-            &mut game,
-            (&header, buf.bytes()),
-            learns,
-            started,
-            args,
-        )?;
-    }
-    Ok(())
+    };
+    serve_games(
+        &mut link,
+        args,
+        game,
+        (header, buf),
+        (setup, arrived, " (zenoh)"),
+        next_terrain,
+    )
 }
 
 /// The agent's end: its seat's two keys. Field order is drop order: the

@@ -68,27 +68,17 @@ pub struct Join {
     /// The key chunk of this process's own keys (its zenoh session id):
     /// the seat is then spoken on `peg/<game>/<role>/<holder>/...` only.
     pub holder: String,
-    /// `--resume`: it comes to continue from the supervisor's copy of the
-    /// state (a restart), not to start the game.
-    pub resume: bool,
     /// Digests of terrains this host has cached (`peg-agent
     /// --terrain-cache`), the newest first, at most [`MAX_CACHED`]: when
     /// the game's is one of them the supervisor sends only the scenario
-    /// after the terrain header ([`terrain_tail`]).
+    /// (the end of the terrain bytes) after the terrain header, and the
+    /// agent tells the two by the raw sample's length (`len()` or
+    /// `scenario_len`). So does a NEXT that keeps the terrain.
     pub have: Vec<String>,
 }
 
 /// Most digests a join lists.
 pub const MAX_CACHED: usize = 16;
-
-/// The part of the terrain bytes that is not the layers (the resolved
-/// scenario at their end), which is all a zenoh agent gets after the
-/// header when it has the layers already: from its cache, or from the
-/// last game when a NEXT keeps the terrain. The agent tells the two by
-/// the raw sample's length (the header's `len()` or its `scenario_len`).
-pub fn terrain_tail<'a>(header: &crate::shm::TerrainHeader, bytes: &'a [u8]) -> &'a [u8] {
-    &bytes[header.len() - header.scenario_len as usize..header.len()]
-}
 
 /// [`TerrainHeader`] as a serde message.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
