@@ -83,6 +83,19 @@ pub fn summary_without_timings(summary: &str) -> Value {
     v
 }
 
+/// A small, short pursuit game for sweeps (`tiny.toml` of
+/// [`TINY_SWEEP`]): 80 x 80 cells, at most 60 ticks.
+pub const TINY_SWEEP_GAME: &str = "base = \"blank\"\nmode = \"pe\"\nmax_ticks = 60\n\
+[terrain]\nwidth = 80\nheight = 80\nseed = 5\n\
+[agents.evader]\nstart = [5, 5]\ndestination = [70, 70]\n\
+[agents.pursuer]\nstart = [70, 10]\n";
+
+/// A sweep of [`TINY_SWEEP_GAME`] as `tiny.toml`: 2 x 2 grid points, 3
+/// seeds, 12 games.
+pub const TINY_SWEEP: &str = "scenario = \"tiny.toml\"\nseeds = { from = 1, to = 3 }\n\
+[grid]\n\"agents.evader.camouflage\" = [\"low\", \"high\"]\n\
+\"agents.pursuer.start\" = [[70, 10], [30, 30]]\n";
+
 /// The transports a multi-process game can run over (`--transport`).
 pub const TRANSPORTS: [&str; 3] = ["iceoryx2", "uds", "zenoh"];
 

@@ -14,16 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A small pursuit game, 80 x 80 cells, at most 60 ticks.
-const TINY: &str = "base = \"blank\"\nmode = \"pe\"\nmax_ticks = 60\n\
-[terrain]\nwidth = 80\nheight = 80\nseed = 5\n\
-[agents.evader]\nstart = [5, 5]\ndestination = [70, 70]\n\
-[agents.pursuer]\nstart = [70, 10]\n";
-
-/// 2 x 2 grid points, 3 seeds: 12 games.
-const SWEEP: &str = "scenario = \"tiny.toml\"\nseeds = { from = 1, to = 3 }\n\
-[grid]\n\"agents.evader.camouflage\" = [\"low\", \"high\"]\n\
-\"agents.pursuer.start\" = [[70, 10], [30, 30]]\n";
+use peg_tests::{TINY_SWEEP as SWEEP, TINY_SWEEP_GAME as TINY};
 
 const DAEMONS: [&str; 5] = ["munged", "slurmctld", "slurmd", "sbatch", "scontrol"];
 

@@ -9,16 +9,7 @@ use serde_json::Value;
 use std::collections::BTreeSet;
 use std::path::Path;
 
-/// A small, short pursuit game: 80 x 80 cells, at most 60 ticks.
-const TINY: &str = "base = \"blank\"\nmode = \"pe\"\nmax_ticks = 60\n\
-[terrain]\nwidth = 80\nheight = 80\nseed = 5\n\
-[agents.evader]\nstart = [5, 5]\ndestination = [70, 70]\n\
-[agents.pursuer]\nstart = [70, 10]\n";
-
-/// 2 x 2 grid points, 3 seeds: 12 games.
-const SWEEP: &str = "scenario = \"tiny.toml\"\nseeds = { from = 1, to = 3 }\n\
-[grid]\n\"agents.evader.camouflage\" = [\"low\", \"high\"]\n\
-\"agents.pursuer.start\" = [[70, 10], [30, 30]]\n";
+use peg_tests::{TINY_SWEEP as SWEEP, TINY_SWEEP_GAME as TINY};
 
 fn setup(sweep: &str) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();

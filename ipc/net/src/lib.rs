@@ -18,6 +18,9 @@ pub use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 
 pub use zenoh::Session;
+/// A sample's bytes: cloned without copying them (the terrain, sent to
+/// every agent that joins).
+pub use zenoh::bytes::ZBytes;
 
 /// Why a session or a port could not be had.
 #[derive(Debug, thiserror::Error)]
@@ -175,7 +178,7 @@ pub fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, N
 }
 
 /// Sends `bytes` on `publisher`.
-pub fn put(publisher: &Publisher<'_>, bytes: Vec<u8>) -> Result<(), NetError> {
+pub fn put(publisher: &Publisher<'_>, bytes: impl Into<ZBytes>) -> Result<(), NetError> {
     publisher.put(bytes).wait().map_err(zenoh_err("sending"))
 }
 

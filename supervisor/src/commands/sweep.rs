@@ -182,14 +182,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode> {
         .iter()
         .filter(|g| g.keys.iter().any(|k| !existing.keys.contains(k)))
         .collect();
-    // With --json, stdout is the summary alone.
-    let say = |s: &str| {
-        if args.json {
-            eprintln!("{s}");
-        } else {
-            println!("{s}");
-        }
-    };
+    let say = |s: &str| say(&args, s);
 
     let mut failed = 0usize;
     if args.no_run {
@@ -354,6 +347,9 @@ fn hash_column(header: &[String]) -> Option<usize> {
 /// the summary when asked for. Exit 1 while games are missing.
 fn merge(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> Result<ExitCode> {
     let out_name = args.out.display().to_string();
+    // Not while a `peg sweep` appends to --out (its lock is the same one),
+    // from before --out is read to after it is replaced.
+    let _lock = sweep::lock_results_file(&args.out)?;
     let mut files: Vec<(String, sweep::Existing)> = Vec::new();
     for part in &args.merge {
         let name = part.display().to_string();
@@ -383,8 +379,6 @@ fn merge(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> 
             .iter()
             .map(|r| r.iter().map(str::to_string).collect()),
     );
-    // Not while a `peg sweep` appends to --out: its lock is the same one.
-    let _lock = sweep::lock_results_file(&args.out)?;
     let (dir, name) = split_path(&args.out)?;
     crate::output::write_all_atomically(&dir, &[(&name, &sweep::encode_rows(&rows))])?;
     let total: usize = games.iter().map(|g| g.keys.len()).sum();
@@ -411,11 +405,7 @@ fn merge(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> 
             plural(merged.foreign)
         );
     }
-    if args.json {
-        eprintln!("{line}");
-    } else {
-        println!("{line}");
-    }
+    say(args, &line);
     if merged.missing > 0 {
         eprintln!(
             "{out_name}: {} row{} of this sweep missing (a shard not finished, or not merged); `peg sweep {} --out {out_name}` plays them",
@@ -432,6 +422,16 @@ fn merge(sweep: &Sweep, games: &[Game], args: &SweepArgs, header: &[String]) -> 
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// A line of the run's report: on stdout, or on stderr with `--json`
+/// (stdout is then the summary alone).
+fn say(args: &SweepArgs, s: &str) {
+    if args.json {
+        eprintln!("{s}");
+    } else {
+        println!("{s}");
+    }
 }
 
 fn plural(n: usize) -> &'static str {

@@ -52,7 +52,8 @@ pub struct ZenohLink {
     seats: Vec<ZenohSeat>,
     inbox: Inbox,
     hello: TerrainHello,
-    bytes: Vec<u8>,
+    /// The terrain bytes, shared by every send (a clone copies nothing).
+    bytes: peg_net::ZBytes,
     game: String,
     endpoint: String,
     session: Session,
@@ -64,12 +65,7 @@ fn net_err(e: NetError) -> ProcessError {
 }
 
 impl ZenohLink {
-    /// The endpoint agents connect to.
-    pub fn endpoint(&self) -> &str {
-        &self.endpoint
-    }
-
-    fn put(&mut self, seat: usize, bytes: Vec<u8>) -> Result<(), String> {
+    fn put(&mut self, seat: usize, bytes: impl Into<peg_net::ZBytes>) -> Result<(), String> {
         let (_, _, to) = self.seats[seat].holder.as_ref().ok_or("not joined")?;
         peg_net::put(to, bytes).map_err(|e| e.to_string())
     }
@@ -86,7 +82,10 @@ impl ZenohLink {
     fn send_terrain(&mut self, seat: usize, layers_there: bool) -> Result<(), String> {
         self.send_msg(seat, &ToAgent::Terrain(self.hello.clone()))?;
         let raw = match layers_there {
-            true => self.bytes[self.bytes.len() - self.hello.scenario_len as usize..].to_vec(),
+            true => {
+                let all = self.bytes.to_bytes();
+                peg_net::ZBytes::from(all[all.len() - self.hello.scenario_len as usize..].to_vec())
+            }
             false => self.bytes.clone(),
         };
         self.put(seat, raw)
@@ -185,7 +184,7 @@ impl Link for ZenohLink {
             seats: Vec::new(),
             inbox: Inbox::default(),
             hello,
-            bytes,
+            bytes: bytes.into(),
             game: launch.game.clone(),
             endpoint,
             session,
@@ -199,7 +198,8 @@ impl Link for ZenohLink {
         terrain: &Terrain,
         _terrain_changed: bool,
     ) -> Result<(), ProcessError> {
-        (self.hello, self.bytes) = terrain_frames(scenario_text, terrain)?;
+        let (hello, bytes) = terrain_frames(scenario_text, terrain)?;
+        (self.hello, self.bytes) = (hello, bytes.into());
         Ok(())
     }
 
