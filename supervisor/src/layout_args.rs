@@ -125,8 +125,18 @@ impl LayoutArgs {
                 warm_spares: false,
             },
             listen: self.listen.clone(),
+            remote: Default::default(),
         })
     }
+}
+
+/// How `peg run` fills the seats beyond the command lines.
+#[derive(Debug, Clone, Default)]
+pub struct SeatOptions {
+    /// `--warm-spares`.
+    pub warm_spares: bool,
+    /// `--remote` and `--seat-wait-ms`.
+    pub remote: processes::RemoteSeats,
 }
 
 /// Plays the game one process per role over `transport`. `None` when
@@ -139,12 +149,32 @@ pub fn play(
     opts: &GameOptions,
     layout: &LayoutArgs,
     transport: Transport,
-    warm_spares: bool,
+    seats: &SeatOptions,
 ) -> Result<Option<GameReport>> {
     peg_ipc::install_stop_signals();
     let deadline = opts.deadline.unwrap_or(Duration::from_secs(2));
     let mut launch = layout.launch(&opts.game, deadline)?;
-    launch.restart.warm_spares = warm_spares;
+    launch.restart.warm_spares = seats.warm_spares;
+    let remote = &seats.remote;
+    if !remote.roles.is_empty() {
+        // The far host needs the endpoint: chosen here when not given.
+        let endpoint = match &launch.listen {
+            Some(e) => e.clone(),
+            None => peg_net::free_loopback_endpoint()?,
+        };
+        for role in &remote.roles {
+            eprintln!(
+                "peg: the {} seat is remote; waiting up to {} s for it. On the agent's host run:\n  \
+                 peg-agent --game {} --role {} --transport zenoh --connect {endpoint} --keep-seat",
+                role.name(),
+                remote.wait.as_secs_f64(),
+                opts.game,
+                role.name()
+            );
+        }
+        launch.listen = Some(endpoint);
+        launch.remote = remote.clone();
+    }
     match peg_supervisor::processes::play(transport, scenario, terrain, label, opts, &launch) {
         Ok((report, stats)) => {
             let o = stats.overhead.summary();

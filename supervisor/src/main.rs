@@ -64,7 +64,8 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             // CONTRACT: exit 1 when the game failed (an agent lost for good,
-            // an agent process that kept dying), 2 on bad input (files,
+            // an agent process that kept dying, a remote seat nobody
+            // took), 2 on bad input (files,
             // flags, scenario) — every other error that reaches here.
             eprintln!("error: {}", peg_ipc::process::message(e.as_ref()));
             let game_failed = e.chain().any(|c| {
@@ -73,9 +74,10 @@ fn main() -> ExitCode {
                     || matches!(c.downcast_ref::<GameError>(), Some(GameError::Agent { .. }))
                     || matches!(
                         c.downcast_ref::<ProcessError>(),
-                        Some(ProcessError::Game(
-                            GameError::Agent { .. } | GameError::Referee(_)
-                        ))
+                        Some(
+                            ProcessError::Game(GameError::Agent { .. } | GameError::Referee(_))
+                                | ProcessError::SeatNotTaken { .. }
+                        )
                     )
             });
             ExitCode::from(if game_failed { 1 } else { 2 })

@@ -36,6 +36,7 @@ fn launch(game: &str) -> Launch {
         base: peg_ipc::BASE_DIR.into(),
         restart: Default::default(),
         listen: None,
+        remote: Default::default(),
     }
 }
 

@@ -6,7 +6,10 @@
 //! started there again; with `tc netem` delay and loss on the link it
 //! still is when the deadlines allow, and counts missed deadlines when they
 //! do not; a link cut mid-game is a counted fault that ends the game, never
-//! a hung supervisor. The namespaces are removed whatever happens.
+//! a hung supervisor; a remote seat (`--remote`) is filled from over there
+//! by a `--keep-seat` process the test starts, as the far host's process
+//! manager would, and again after it crashes. The namespaces are removed
+//! whatever happens.
 //!
 //! Needs root (as CI runs) and iproute2; without root it says so and does
 //! not run. The netem case needs the kernel's `sch_netem`: a kernel without
@@ -100,7 +103,7 @@ impl Net {
         ] {
             a.push(s.to_string());
         }
-        if !extra.contains(&"--evader-cmd") {
+        if !extra.contains(&"--evader-cmd") && !extra.contains(&"--remote") {
             a.extend(["--evader-cmd".to_string(), agent.clone()]);
         }
         a.extend(extra.iter().map(|s| s.to_string()));
@@ -260,6 +263,60 @@ fn a_link_cut_mid_game_is_a_counted_fault_not_a_hung_supervisor() {
         "left: {}",
         stdout_of(&pids)
     );
+}
+
+/// A remote evader seat: the supervisor starts no evader; the test starts
+/// `peg-agent --keep-seat` in the agents' namespace and, when it crashes
+/// (`--crash-at-tick`), starts it there again: the new process joins
+/// across the pair and continues from the state. The game is the
+/// in-process one, with one crash restart; SIGTERM then ends the far
+/// process.
+#[test]
+fn a_remote_seat_is_filled_and_refilled_from_the_other_namespace() {
+    if let Some(why) = unavailable() {
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let net = Net::new(3);
+    let game = game_id("netns-remote");
+    let args = net.run_args(&game, &["--remote", "evader", "--seat-wait-ms", "20000"]);
+    let run = Command::new("ip")
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let far = || {
+        Command::new("ip")
+            .args(["netns", "exec", &net.agents])
+            .arg(bin("peg-agent"))
+            .args(["--game", &game, "--role", "evader", "--transport", "zenoh"])
+            .args(["--connect", &net.endpoint(), "--keep-seat"])
+            .args(["--attach-timeout-ms", "2000", "--crash-at-tick", "25"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let crashed = far().wait().unwrap();
+    assert_eq!(crashed.code(), Some(3), "the first far process crashes");
+    let mut again = far();
+    let out = run.wait_with_output().unwrap();
+    let r = json(&out, "remote seat across the pair");
+    assert_eq!(r["trajectory_hash"], in_process_hash());
+    let events = r["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert_eq!(events[0]["event"], "crash_restart");
+    // `ip netns exec` execs the agent: the pid is the agent's own.
+    peg_tests::signal(again.id(), "-TERM");
+    let until = Instant::now() + Duration::from_secs(15);
+    while again.try_wait().unwrap().is_none() {
+        assert!(
+            Instant::now() < until,
+            "--keep-seat did not stop on SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 fn stdout_of(o: &Output) -> String {

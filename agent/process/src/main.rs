@@ -124,6 +124,14 @@ struct Args {
     /// later game) gets only the scenario over the network.
     #[arg(long, value_name = "DIR", requires = "connect")]
     terrain_cache: Option<PathBuf>,
+    /// With --transport zenoh: keep this seat filled. Wait for the
+    /// supervisor however long it takes, and after each game, a lost
+    /// supervisor or a failure join the seat again (the next `peg run
+    /// --remote ROLE` of this game id), until SIGINT or SIGTERM. A seat
+    /// joined while its game runs continues from the supervisor's copy of
+    /// the state (docs/processes.md, "Remote seats").
+    #[arg(long, requires = "connect", conflicts_with = "resume")]
+    keep_seat: bool,
     /// Test hook: at the first decision on tick N or later, answer with a
     /// message that cannot be read instead of the move.
     #[arg(long, value_name = "N", hide = true)]
@@ -171,6 +179,34 @@ enum Bytes {
     Restore,
 }
 
+/// How a process's game begins after its hello.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// A first process: its start values (learning modes), then requests.
+    Fresh,
+    /// A restart (`--resume`): the state to continue from.
+    Resume,
+    /// As the supervisor's first message says: a state to continue from,
+    /// start values or the first request (zenoh: a process that joined a
+    /// seat by itself cannot know whether its game is under way).
+    Told,
+}
+
+/// The supervisor's first message after the hello ([`Start::Told`]).
+enum First {
+    Restore(Vec<u8>),
+    Values(Vec<u8>),
+    Obs(ObsMsg),
+}
+
+/// This process continues a game from the supervisor's state (`--resume`,
+/// or a [`First::Restore`]); the test hooks of a first process are off.
+static RESUMED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn resumed(args: &Args) -> bool {
+    args.resume || RESUMED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// What one wait for the supervisor brought.
 enum Received<T> {
     Got(T),
@@ -193,6 +229,11 @@ trait Link {
     /// Waits until `deadline` for the next request, keeping only the
     /// newest: an older one was answered too late already.
     fn next_obs(&mut self, deadline: Instant) -> Result<Received<ObsMsg>>;
+    /// [`Start::Told`]: waits until `deadline` for the supervisor's first
+    /// message after the hello.
+    fn first_message(&mut self, _deadline: Instant) -> Result<Received<First>> {
+        bail!("only a zenoh agent is told how its game begins")
+    }
 }
 
 /// The one wait for bytes after the hello (the start values or the state
@@ -220,9 +261,9 @@ enum Served {
     Next(ObsMsg),
 }
 
-/// The agent's life once attached, over either transport: the hello, the
-/// state to resume from (`resume`) or the start values, then one answer
-/// per request until STOP or NEXT.
+/// The agent's life once attached, over either transport: the hello,
+/// then (as `start` says) the state to resume from or the start values,
+/// then one answer per request until STOP or NEXT.
 fn serve(
     link: &mut impl Link,
     view: TerrainView<'_>,
@@ -230,37 +271,30 @@ fn serve(
     rates: Option<Rates>,
     attach: Duration,
     args: &Args,
-    resume: bool,
+    start: Start,
 ) -> Result<Served> {
     let role = args.role.name();
-    if resume && let Some(file) = &args.die_before_hello {
+    if start == Start::Resume
+        && let Some(file) = &args.die_before_hello
+    {
         die_before_hello(file);
     }
     link.say(&hello(args, attach))?;
     // The scenario identity the start values were saved under, echoed in
-    // the learned values.
-    let mut identity = String::new();
-    if resume {
-        let Some(bytes) = receive_once(link, Bytes::Restore, args)? else {
-            return Ok(Served::Stop);
-        };
-        let (state, id) = peg_agent::AgentState::decode(&bytes, role, rates)?;
-        identity = id;
-        agent.restore(state);
-        tracing::info!(role, "resumed from the supervisor's state");
-    } else if let Some(rates) = rates {
-        let Some(bytes) = receive_once(link, Bytes::Values, args)? else {
-            return Ok(Served::Stop);
-        };
-        identity = start_values(&mut agent, &bytes, args.role, rates)?;
-    }
+    // the learned values; a first request that came with the news.
+    let Some((identity, mut pending)) = begin(link, &mut agent, rates, args, start)? else {
+        return Ok(Served::Stop);
+    };
     let idle = Duration::from_secs(args.idle_timeout_s);
     let mut garbage_sent = false;
     loop {
-        let m = match link.next_obs(Instant::now() + idle)? {
-            Received::Got(m) => m,
-            Received::Stopped => return Ok(Served::Stop),
-            Received::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
+        let m = match pending.take() {
+            Some(m) => m,
+            None => match link.next_obs(Instant::now() + idle)? {
+                Received::Got(m) => m,
+                Received::Stopped => return Ok(Served::Stop),
+                Received::TimedOut => bail!("no observation for {} s", args.idle_timeout_s),
+            },
         };
         match step(&mut agent, view, &m, args, &identity)? {
             Step::Stop => return Ok(Served::Stop),
@@ -288,6 +322,52 @@ fn serve(
     }
 }
 
+/// How the game begins after the hello (`start`): the state restored, the
+/// start values set, or neither; the scenario identity of the values and
+/// a first request already in hand. `None`: told to stop.
+fn begin(
+    link: &mut impl Link,
+    agent: &mut Player,
+    rates: Option<Rates>,
+    args: &Args,
+    start: Start,
+) -> Result<Option<(String, Option<ObsMsg>)>> {
+    let role = args.role.name();
+    let first = match (start, rates) {
+        (Start::Resume, _) => receive_once(link, Bytes::Restore, args)?.map(First::Restore),
+        (Start::Fresh, Some(_)) => receive_once(link, Bytes::Values, args)?.map(First::Values),
+        (Start::Fresh, None) => return Ok(Some((String::new(), None))),
+        (Start::Told, _) => {
+            let idle = Duration::from_secs(args.idle_timeout_s);
+            match link.first_message(Instant::now() + idle)? {
+                Received::Got(f) => Some(f),
+                Received::Stopped => None,
+                Received::TimedOut => {
+                    bail!("nothing from the supervisor for {idle:?} after the hello")
+                }
+            }
+        }
+    };
+    let Some(first) = first else {
+        return Ok(None);
+    };
+    Ok(Some(match (first, rates) {
+        (First::Restore(bytes), _) => {
+            let (state, identity) = peg_agent::AgentState::decode(&bytes, role, rates)?;
+            agent.restore(state);
+            RESUMED.store(true, std::sync::atomic::Ordering::Relaxed);
+            tracing::info!(role, "resumed from the supervisor's state");
+            (identity, None)
+        }
+        (First::Values(bytes), Some(rates)) => {
+            (start_values(agent, &bytes, args.role, rates)?, None)
+        }
+        (First::Values(_), None) => bail!("start values for an agent that does not learn"),
+        (First::Obs(_), Some(_)) => bail!("a request before the start values of a learning agent"),
+        (First::Obs(m), None) => (String::new(), Some(m)),
+    }))
+}
+
 /// A terrain as a stream link (UDS, zenoh) received it: its header and
 /// its bytes in an aligned buffer.
 type StreamTerrain = (TerrainHeader, peg_protocol::uds::TerrainBuf);
@@ -312,7 +392,7 @@ fn serve_games<L: Link>(
     let (view, agent, rates, attach) =
         attach_agent(&header, buf.bytes(), args, setup, arrived, over, &mut game)?;
     let learns = rates.is_some();
-    let mut served = serve(link, view, agent, rates, attach, args, args.resume)?;
+    let mut served = serve(link, view, agent, rates, attach, args, first_start(args))?;
     while let Served::Next(m) = served {
         let started = Instant::now();
         let last = (header, buf);
@@ -355,7 +435,26 @@ fn serve_next(
         terrain = next.x != 0,
         "next game"
     );
-    serve(link, view, agent, rates, started.elapsed(), args, false)
+    serve(
+        link,
+        view,
+        agent,
+        rates,
+        started.elapsed(),
+        args,
+        Start::Fresh,
+    )
+}
+
+/// How this process's first game begins: a restart resumes; over zenoh a
+/// first process is told by the supervisor (it may have joined a seat
+/// whose game is under way: `--keep-seat`, a remote seat).
+fn first_start(args: &Args) -> Start {
+    match (args.resume, args.transport) {
+        (true, _) => Start::Resume,
+        (false, Transport::Zenoh) => Start::Told,
+        (false, _) => Start::Fresh,
+    }
 }
 
 /// The `--delay-ms` test hook is due at `tick`: always, or with
@@ -365,7 +464,7 @@ fn delay_now(args: &Args, tick: u32) -> bool {
     match args.delay_at_tick {
         None => true,
         Some(t) => {
-            tick >= t && !args.resume && !DONE.swap(true, std::sync::atomic::Ordering::Relaxed)
+            tick >= t && !resumed(args) && !DONE.swap(true, std::sync::atomic::Ordering::Relaxed)
         }
     }
 }
@@ -394,7 +493,7 @@ fn crash_now(args: &Args, tick: u32) -> bool {
     let game = NEXT_GAMES.load(std::sync::atomic::Ordering::Relaxed);
     args.crash_at_tick.is_some_and(|t| tick >= t)
         && args.crash_at_game.is_none_or(|g| game >= g)
-        && (!args.resume || args.crash_on_resume)
+        && (!resumed(args) || args.crash_on_resume)
 }
 
 /// The terrain a supervisor sent (either transport; `header` and its

@@ -152,7 +152,15 @@ pub fn run(args: &Args) -> Result<()> {
         // are not its to answer: the supervisor asks again after the state.
         while let Ok(Some(_)) = link.obs.receive() {}
     }
-    let mut served = serve(&mut link, view, agent, rates, attach, args, args.resume)?;
+    let mut served = serve(
+        &mut link,
+        view,
+        agent,
+        rates,
+        attach,
+        args,
+        super::first_start(args),
+    )?;
     // Next games on this process: the scenario from the game folder and,
     // when the terrain changed, the world's new sample.
     while let Served::Next(m) = served {

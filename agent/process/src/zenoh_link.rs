@@ -13,16 +13,36 @@
 //! and the layers come from the file (checked against the digest; a file
 //! that does not match is removed and the agent fails, so that its
 //! restart gets the whole terrain).
+//!
+//! Its presence is a liveliness token on its seat, which the supervisor
+//! watches for a remote seat (one it did not start a process for); it
+//! watches the supervisor's presence in turn, and takes its going for a
+//! STOP. With `--keep-seat` it joins the seat again after each game, each
+//! loss and each failure, so that a far host's process manager (or a
+//! shell loop) keeps a remote seat filled; a process that joins a game
+//! under way is sent the state to continue from after its hello
+//! ([`super::Start::Told`]).
 
-use super::{Args, Bytes, GameText, Link, Preload, Received, serve_games};
+use super::{Args, Bytes, First, GameText, Link, Preload, Received, serve_games};
 use anyhow::{Context, Result, bail};
 use peg_net::{Inbox, Session};
 use peg_protocol::shm::{self, MoveMsg, ObsMsg, obs_kind};
 use peg_protocol::uds::{self, Join, TerrainBuf, ToAgent, ToSupervisor};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// How often a join is repeated until the terrain comes.
 const JOIN_EVERY: Duration = Duration::from_millis(50);
+
+/// `--keep-seat`: the pause before joining again after a failure.
+const REJOIN_PAUSE: Duration = Duration::from_millis(500);
+
+/// No terrain came for the join within the attach timeout: under
+/// `--keep-seat`, a wait for the supervisor, not a failure.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct NoSeat(String);
 
 /// A cached terrain that cannot be used (missing, or not matching its
 /// digest: removed): the agent joins again without it.
@@ -34,6 +54,34 @@ pub fn run(args: &Args) -> Result<()> {
     if args.spare {
         bail!("--spare needs --transport iceoryx2 (a spare over zenoh is not kept)");
     }
+    if !args.keep_seat {
+        return run_seat(args);
+    }
+    let role = args.role.name();
+    loop {
+        match run_seat(args) {
+            Ok(()) => tracing::info!(role, "the game is over; joining the seat again"),
+            Err(e) if e.downcast_ref::<NoSeat>().is_some() => {
+                tracing::debug!(role, "no supervisor yet; joining again");
+            }
+            Err(e) => {
+                tracing::warn!(
+                    role,
+                    error = format!("{e:#}"),
+                    "the seat was lost; joining again"
+                );
+                std::thread::sleep(REJOIN_PAUSE);
+            }
+        }
+        if peg_ipc::stop_requested() {
+            return Ok(());
+        }
+    }
+}
+
+/// One process's hold of the seat: connect, join, the games, until STOP
+/// or the supervisor's going.
+fn run_seat(args: &Args) -> Result<()> {
     let endpoint = args
         .connect
         .as_deref()
@@ -46,9 +94,13 @@ pub fn run(args: &Args) -> Result<()> {
     // arrival to the view ready (as over a socket, not the wait for the
     // supervisor to answer the join).
     let attach_started = Instant::now();
-    let session = peg_net::connect(endpoint, timeout)?;
+    let session = match peg_net::connect(endpoint, timeout) {
+        Err(e) if args.keep_seat => return Err(NoSeat(e.to_string()).into()),
+        s => s?,
+    };
     let role = args.role.name();
     let holder = peg_net::session_id(&session);
+    let alive = peg_net::declare_alive(&session, peg_net::alive_key(&args.game, role, &holder))?;
     let inbox = Inbox::default();
     let key = |to_agent| peg_net::seat_key(&args.game, role, &holder, to_agent);
     let _sub = inbox.subscribe(&session, key(true), 0)?;
@@ -59,6 +111,9 @@ pub fn run(args: &Args) -> Result<()> {
         publisher,
         joins,
         spin: Duration::from_micros(args.spin_us),
+        supervisor_gone: Arc::new(AtomicBool::new(false)),
+        _watch: None,
+        _alive: alive,
         _session: session,
     };
     let setup = attach_started.elapsed();
@@ -80,6 +135,13 @@ pub fn run(args: &Args) -> Result<()> {
     else {
         return Ok(());
     };
+    // The supervisor is there now: its going ends the game for us.
+    let gone = link.supervisor_gone.clone();
+    link._watch = Some(peg_net::on_gone(
+        &link._session,
+        peg_net::supervisor_alive_key(&args.game),
+        move || gone.store(true, Ordering::Release),
+    )?);
     let game = GameText::first(args, std::path::Path::new(""), preload)?;
     // Next games: the terrain frames follow every NEXT, with the scenario.
     let next_terrain = |l: &mut ZenohLink, _: &ObsMsg, game: &mut GameText, last: &_| {
@@ -100,13 +162,18 @@ pub fn run(args: &Args) -> Result<()> {
     )
 }
 
-/// The agent's end: its seat's two keys. Field order is drop order: the
-/// ports before the session.
+/// The agent's end: its seat's two keys, its presence and its watch of
+/// the supervisor's. Field order is drop order: the ports before the
+/// session.
 struct ZenohLink {
     inbox: Inbox,
     publisher: peg_net::Publisher<'static>,
     joins: peg_net::Publisher<'static>,
     spin: Duration,
+    /// Raised when the supervisor's presence goes: taken for a STOP.
+    supervisor_gone: Arc<AtomicBool>,
+    _watch: Option<peg_net::Subscriber<()>>,
+    _alive: peg_net::LivelinessToken,
     _session: Session,
 }
 
@@ -117,9 +184,14 @@ impl ZenohLink {
         Ok(peg_net::put(&self.publisher, out)?)
     }
 
+    /// A stop was asked for, or the supervisor went.
+    fn stopped(&self) -> bool {
+        peg_ipc::stop_requested() || self.supervisor_gone.load(Ordering::Acquire)
+    }
+
     /// The next sample until `deadline`: spinning for `spin`, then in
     /// slices that look at the stop flag. `None`: the deadline passed or
-    /// a stop was asked for (the caller tells which).
+    /// a stop was asked for or the supervisor went (the caller tells which).
     fn next_sample(&mut self, deadline: Instant, spin: Duration) -> Option<Vec<u8>> {
         let spin_until = Instant::now() + spin;
         loop {
@@ -127,7 +199,7 @@ impl ZenohLink {
                 return Some(b);
             }
             let now = Instant::now();
-            if now >= deadline || peg_ipc::stop_requested() {
+            if now >= deadline || self.stopped() {
                 return None;
             }
             if now < spin_until {
@@ -176,12 +248,12 @@ impl ZenohLink {
                 return Ok(None);
             }
             if Instant::now() >= deadline {
-                bail!(
+                return Err(NoSeat(format!(
                     "no terrain from the supervisor at {endpoint} for the {} of game {} within the attach timeout: \
                      another game, a seat already taken, or another protocol version (the supervisor's log says which)",
-                    join.role,
-                    join.game
-                );
+                    join.role, join.game
+                ))
+                .into());
             }
         }
     }
@@ -353,24 +425,35 @@ impl Link for ZenohLink {
         self.send(&ToSupervisor::Learned(bytes.to_vec()))
     }
 
+    fn first_message(&mut self, deadline: Instant) -> Result<Received<First>> {
+        let Some(msg) = self.recv(deadline, self.spin)? else {
+            return Ok(match self.stopped() {
+                true => Received::Stopped,
+                false => Received::TimedOut,
+            });
+        };
+        Ok(Received::Got(match msg {
+            ToAgent::Values(b) => First::Values(b),
+            ToAgent::Restore(len) => match self.restore_bytes(len, deadline)? {
+                Some(b) => First::Restore(b),
+                None => return Ok(Received::TimedOut),
+            },
+            ToAgent::Obs(m) => First::Obs(self.newest(m)?),
+            ToAgent::Terrain(_) => bail!("a terrain where the game's first message belongs"),
+        }))
+    }
+
     fn receive_bytes(&mut self, what: Bytes, deadline: Instant) -> Result<Received<Vec<u8>>> {
         let msg = self.recv(deadline, self.spin)?;
-        if msg.is_none() && peg_ipc::stop_requested() {
+        if msg.is_none() && self.stopped() {
             return Ok(Received::Stopped);
         }
         Ok(match (what, msg) {
             (_, None) => Received::TimedOut,
             (Bytes::Values, Some(ToAgent::Values(b))) => Received::Got(b),
             (Bytes::Restore, Some(ToAgent::Restore(len))) => {
-                if len > uds::MAX_STATE {
-                    bail!(
-                        "a state of {len} bytes, more than the {} allowed",
-                        uds::MAX_STATE
-                    );
-                }
-                match self.next_sample(deadline, Duration::ZERO) {
-                    Some(b) if b.len() as u64 == len => Received::Got(b),
-                    Some(b) => bail!("a state of {} bytes where {len} were announced", b.len()),
+                match self.restore_bytes(len, deadline)? {
+                    Some(b) => Received::Got(b),
                     None => Received::TimedOut,
                 }
             }
@@ -381,20 +464,42 @@ impl Link for ZenohLink {
 
     fn next_obs(&mut self, deadline: Instant) -> Result<Received<ObsMsg>> {
         let Some(msg) = self.recv(deadline, self.spin)? else {
-            return Ok(if peg_ipc::stop_requested() {
+            return Ok(if self.stopped() {
                 Received::Stopped
             } else {
                 Received::TimedOut
             });
         };
-        let mut m = observation(msg)?;
-        // Keep only the newest request, up to a NEXT: the terrain follows it.
+        let m = observation(msg)?;
+        Ok(Received::Got(self.newest(m)?))
+    }
+}
+
+impl ZenohLink {
+    /// `m`, or the newest request after it, up to a NEXT (the terrain
+    /// follows it): an older one was answered too late already.
+    fn newest(&mut self, mut m: ObsMsg) -> Result<ObsMsg> {
         while m.kind != obs_kind::NEXT
             && let Some(msg) = self.recv(Instant::now(), Duration::ZERO)?
         {
             m = observation(msg)?;
         }
-        Ok(Received::Got(m))
+        Ok(m)
+    }
+
+    /// The state of `len` bytes announced by a Restore, by `deadline`.
+    fn restore_bytes(&mut self, len: u64, deadline: Instant) -> Result<Option<Vec<u8>>> {
+        if len > uds::MAX_STATE {
+            bail!(
+                "a state of {len} bytes, more than the {} allowed",
+                uds::MAX_STATE
+            );
+        }
+        match self.next_sample(deadline, Duration::ZERO) {
+            Some(b) if b.len() as u64 == len => Ok(Some(b)),
+            Some(b) => bail!("a state of {} bytes where {len} were announced", b.len()),
+            None => Ok(None),
+        }
     }
 }
 

@@ -21,6 +21,9 @@ pub use zenoh::Session;
 /// A sample's bytes: cloned without copying them (the terrain, sent to
 /// every agent that joins).
 pub use zenoh::bytes::ZBytes;
+/// A process's presence at a key, for as long as it is held (and its
+/// session lives): [`declare_alive`], watched with [`on_gone`].
+pub use zenoh::liveliness::LivelinessToken;
 
 /// Why a session or a port could not be had.
 #[derive(Debug, thiserror::Error)]
@@ -160,6 +163,53 @@ pub fn seat_key(game: &str, role: &str, holder: &str, to_agent: bool) -> String 
     format!("peg/{game}/{role}/{holder}/{to}")
 }
 
+/// The key of one agent process's presence on its seat (its liveliness
+/// token): `peg/<game>/<role>/<holder>/alive`. The supervisor watches it
+/// for a seat whose process it did not start (a remote seat): the token
+/// goes when the process's session closes, or when the link to it is lost
+/// for longer than zenoh's lease.
+pub fn alive_key(game: &str, role: &str, holder: &str) -> String {
+    format!("peg/{game}/{role}/{holder}/alive")
+}
+
+/// The key of the supervisor's presence: `peg/<game>/supervisor/alive`,
+/// watched by its agents (a far agent has no parent process to watch).
+pub fn supervisor_alive_key(game: &str) -> String {
+    format!("peg/{game}/supervisor/alive")
+}
+
+/// Declares this session present at `key` until the token is dropped.
+pub fn declare_alive(session: &Session, key: String) -> Result<LivelinessToken, NetError> {
+    session
+        .liveliness()
+        .declare_token(key)
+        .wait()
+        .map_err(zenoh_err("declaring a liveliness token"))
+}
+
+/// Calls `gone` (on zenoh's thread) each time a token at `key` goes away:
+/// its holder dropped it, its session closed, or its link was lost. Tokens
+/// there already when this is called are included (history), so a
+/// presence declared before the watch still reports its end. The watch
+/// lasts as long as the returned subscriber.
+pub fn on_gone(
+    session: &Session,
+    key: String,
+    gone: impl Fn() + Send + Sync + 'static,
+) -> Result<Subscriber<()>, NetError> {
+    session
+        .liveliness()
+        .declare_subscriber(key)
+        .history(true)
+        .callback(move |s| {
+            if s.kind() == zenoh::sample::SampleKind::Delete {
+                gone();
+            }
+        })
+        .wait()
+        .map_err(zenoh_err("watching a liveliness token"))
+}
+
 /// A session's id, as a key chunk.
 pub fn session_id(session: &Session) -> String {
     session.zid().to_string()
@@ -288,6 +338,35 @@ mod tests {
                 Some((0, key, vec![i; 100]))
             );
         }
+    }
+
+    /// A presence watched after it was declared still reports its end,
+    /// when its session closes (a process that dies takes its session).
+    #[test]
+    fn a_watched_presence_reports_its_session_closing() {
+        use std::sync::Arc;
+        use std::sync::atomic::{AtomicU32, Ordering};
+        let endpoint = free_loopback_endpoint().unwrap();
+        let sup = listen(&endpoint).unwrap();
+        let agent = connect(&endpoint, Duration::from_secs(5)).unwrap();
+        let key = alive_key("g", "evader", &session_id(&agent));
+        let _token = declare_alive(&agent, key.clone()).unwrap();
+        // The token is known to the supervisor's side before the watch.
+        std::thread::sleep(Duration::from_millis(200));
+        let gone = Arc::new(AtomicU32::new(0));
+        let seen = gone.clone();
+        let _watch = on_gone(&sup, key, move || {
+            seen.fetch_add(1, Ordering::SeqCst);
+        })
+        .unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(gone.load(Ordering::SeqCst), 0, "gone while still there");
+        agent.close().wait().unwrap();
+        let until = std::time::Instant::now() + Duration::from_secs(10);
+        while gone.load(Ordering::SeqCst) == 0 && std::time::Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert_eq!(gone.load(Ordering::SeqCst), 1);
     }
 
     #[test]

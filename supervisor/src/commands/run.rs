@@ -48,6 +48,17 @@ pub struct RunArgs {
     /// a process start (iceoryx2 only; docs/processes.md, "Warm spares").
     #[arg(long)]
     pub warm_spares: bool,
+    /// With --transport zenoh: start no process for ROLE's agent
+    /// (repeatable); a process on another host takes the seat (`peg-agent
+    /// --game ID --role ROLE --transport zenoh --connect ENDPOINT
+    /// --keep-seat`, printed when the game starts), and that host starts
+    /// it again after a fault (docs/processes.md, "Remote seats").
+    #[arg(long, value_name = "ROLE", value_parser = parse_agent_role)]
+    pub remote: Vec<peg_world::scenario::AgentRole>,
+    /// How long a remote seat waits for its process, at the start and
+    /// after each fault.
+    #[arg(long, value_name = "MS", default_value_t = 60_000, allow_negative_numbers = true, value_parser = crate::scenario_args::non_negative::<u64>)]
+    pub seat_wait_ms: u64,
     /// Folder for result.json, replay.jsonl and map.png.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -88,6 +99,14 @@ pub struct RunArgs {
     pub watch: bool,
 }
 
+fn parse_agent_role(s: &str) -> Result<peg_world::scenario::AgentRole, String> {
+    use peg_world::scenario::AgentRole;
+    [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer]
+        .into_iter()
+        .find(|r| r.name() == s)
+        .ok_or_else(|| format!("`{s}`: expected rover, evader or pursuer"))
+}
+
 /// `--transport` of `peg run`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RunTransport {
@@ -107,6 +126,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
     check_args(&args, &scenario)?;
     let transport = crate::layout_args::transport(args.transport);
     let game_id = crate::layout_args::game_id(args.game.as_deref())?;
+    let remote = remote_seats(&args, &scenario)?;
 
     // Everything that can be wrong with the input is found here, before
     // the first tick: terrain, positions, fuzzy systems.
@@ -127,7 +147,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode> {
             &opts,
             &args.layout,
             transport,
-            args.warm_spares,
+            &crate::layout_args::SeatOptions {
+                warm_spares: args.warm_spares,
+                remote,
+            },
         )? {
             Some(report) => report,
             None => return Ok(ExitCode::from(130)),
@@ -214,6 +237,59 @@ fn check_args(args: &RunArgs, scenario: &Scenario) -> Result<()> {
     }
     crate::layout_args::check_listen(&args.layout, args.transport, 1)?;
     Ok(())
+}
+
+/// The remote seats `--remote` asks for, checked against the transport,
+/// the scenario's agents and the command lines given.
+fn remote_seats(
+    args: &RunArgs,
+    scenario: &Scenario,
+) -> Result<peg_supervisor::processes::RemoteSeats> {
+    if args.remote.is_empty() {
+        return Ok(Default::default());
+    }
+    if args.transport != Some(RunTransport::Zenoh) {
+        bail!(
+            "--remote: a remote seat is joined over the network; give --transport zenoh (and \
+             --listen on an address the agent's host reaches)"
+        );
+    }
+    if args.seat_wait_ms == 0 {
+        bail!("--seat-wait-ms: must be at least 1");
+    }
+    let agents: Vec<_> = scenario
+        .game_agents()
+        .map_err(|(field, why)| anyhow::anyhow!("{field}: {why}"))?
+        .into_iter()
+        .map(|a| a.role)
+        .collect();
+    let mut roles = Vec::new();
+    for &role in &args.remote {
+        let name = role.name();
+        if !agents.contains(&role) {
+            bail!(
+                "--remote {name}: this game (mode {}) has no {name}",
+                scenario.mode.name()
+            );
+        }
+        let given = match role {
+            peg_world::scenario::AgentRole::Rover => &args.layout.rover_cmd,
+            peg_world::scenario::AgentRole::Evader => &args.layout.evader_cmd,
+            peg_world::scenario::AgentRole::Pursuer => &args.layout.pursuer_cmd,
+        };
+        if given.is_some() {
+            bail!(
+                "--remote {name} and --{name}-cmd: the supervisor starts no process for a remote seat"
+            );
+        }
+        if !roles.contains(&role) {
+            roles.push(role);
+        }
+    }
+    Ok(peg_supervisor::processes::RemoteSeats {
+        roles,
+        wait: Duration::from_millis(args.seat_wait_ms),
+    })
 }
 
 /// The game's input, built before the first tick: the terrain, its digest

@@ -134,14 +134,23 @@ pub(super) fn serve(
             let (verb, rest) = r.split_once(' ').unwrap_or((r, ""));
             let (role, cmd) = rest.split_once('\t').unwrap_or((rest, ""));
             let (role, cmd) = (role.trim(), cmd.trim());
-            let known = status
+            let seat = status
                 .lock()
                 .expect("status lock")
                 .processes
                 .iter()
-                .any(|p| p.role == role && p.role != "world" && p.role != "supervisor");
-            if !known {
+                .find(|p| p.role == role && p.role != "world" && p.role != "supervisor")
+                .map(|p| p.remote);
+            if seat.is_none() {
                 serde_json::json!({"error": format!("no agent `{role}` in this game")}).to_string()
+            } else if verb == "replace" && seat == Some(true) {
+                serde_json::json!({"error": format!(
+                    "the {role}'s seat is remote: the supervisor starts no process for it. Start the \
+                     replacement on its host (peg-agent ... --keep-seat) after stopping the process there; \
+                     it takes the seat with the game's state. `peg ctl restart {role}` lets the \
+                     holder go and waits for the next process to join"
+                )})
+                .to_string()
             } else if verb == "replace" && cmd.is_empty() {
                 serde_json::json!({"error": "replace needs a command line (--cmd)"}).to_string()
             } else {

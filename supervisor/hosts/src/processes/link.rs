@@ -11,6 +11,8 @@ use super::{Launch, ProcessError};
 use peg_ipc::Waited;
 use peg_protocol::shm::{GameState, MoveMsg, ObsMsg};
 use peg_world::Terrain;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 /// What one read of a seat brought in.
@@ -59,6 +61,21 @@ pub trait Link: Sized {
     fn open_seat(&mut self, role: &str, learns: bool) -> Result<Vec<String>, ProcessError>;
     /// Frees what the dead process of `seat` held, before a new one starts.
     fn reset_seat(&mut self, seat: usize);
+    /// Makes `seat` a remote seat for its next process, one that another
+    /// host starts (`Launch::remote`): the flag returned is set once the
+    /// process that joins it has left (its session closed or its link was
+    /// lost). Links that cannot hold one refuse.
+    fn remote_seat(&mut self, _seat: usize) -> Result<Arc<AtomicBool>, ProcessError> {
+        Err(ProcessError::Net(format!(
+            "remote seats need --transport zenoh, not {}",
+            Self::NAME
+        )))
+    }
+    /// The pid the process holding `seat` gave, where the link learns it
+    /// (a remote seat's, on its own host).
+    fn holder_pid(&self, _seat: usize) -> Option<u32> {
+        None
+    }
     /// Frees what dead processes held on the link, and nothing else.
     fn clean_dead_ports(&mut self) {}
     /// A new process of `seat` joins: `Ready` once it can be read from

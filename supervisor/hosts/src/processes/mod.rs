@@ -53,6 +53,7 @@ pub use ctl::ctl_request;
 pub use link::Link;
 use link::{Bytes, Inbound, wait_until};
 pub use play::{Transport, play, play_with};
+use proc::Exit;
 pub(crate) use proc::{Proc, reap_within};
 pub use restart::SPARE_TOOK_OVER;
 pub use series::{Layout, ProcessSet, Processes};
@@ -135,6 +136,10 @@ pub enum ProcessError {
     /// The zenoh transport: a session or port that could not be had.
     #[error("{0}")]
     Net(String),
+    #[error(
+        "no process took the {role}'s remote seat within {ms} ms; on the agent's host run: {cmd}"
+    )]
+    SeatNotTaken { role: String, cmd: String, ms: u64 },
 }
 
 /// The programs to start, each a full command line (program and its own
@@ -209,6 +214,20 @@ pub struct Launch {
     /// `--transport zenoh`: the endpoint the supervisor listens on
     /// (`tcp/HOST:PORT`); `None`, a free port on loopback.
     pub listen: Option<String>,
+    /// Seats whose process another host starts (`--remote`).
+    pub remote: RemoteSeats,
+}
+
+/// Seats whose process the supervisor does not start: a process on
+/// another host joins them, and that host starts it again after a fault
+/// (`peg run --remote ROLE`, zenoh only; docs/processes.md, "Remote
+/// seats").
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RemoteSeats {
+    pub roles: Vec<AgentRole>,
+    /// How long to wait for a process to take a remote seat, at the start
+    /// and after each fault (`--seat-wait-ms`).
+    pub wait: Duration,
 }
 
 /// Restarts of agent processes that die or hang during a game: each is
@@ -252,8 +271,12 @@ pub const DEATH_POLL: Duration = Duration::from_millis(2);
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ProcessInfo {
     pub role: String,
+    /// A remote seat's: the pid on its own host (0 until one joined).
     pub pid: u32,
     pub state: String,
+    /// A remote seat (`--remote`): its process runs on another host.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub remote: bool,
 }
 
 /// What `peg ctl status` answers.
@@ -306,6 +329,8 @@ struct Seat {
     /// Its warm spare, and how many spares failed to start or died waiting.
     spare: Option<Proc>,
     spare_failures: u32,
+    /// A remote seat: another host starts its process (`Launch::remote`).
+    remote: bool,
 }
 
 impl Seat {
@@ -578,6 +603,8 @@ pub struct MultiProcess<L: Link = ShmLink> {
     /// process's hello).
     identity: String,
     finish_timeout: Duration,
+    /// How long a remote seat waits for its process (`RemoteSeats::wait`).
+    seat_wait: Duration,
     restart: RestartPolicy,
     /// `peg ctl restart ROLE` and `replace ROLE CMD` requests, done at the
     /// next tick boundary.

@@ -1,16 +1,42 @@
-//! A child process of the game, for both hosts: spawned, polled, stopped
-//! and reaped.
+//! A process of the game, for both hosts: a child spawned, polled,
+//! stopped and reaped, or the process on another host that holds a remote
+//! seat (`docs/processes.md`, "Remote seats"), which the supervisor only
+//! sees come and go.
 
 use super::*;
 
-/// A child process of the game (either host): its role, command line
-/// and exit status once reaped.
+/// How a process of the game ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Exit {
+    /// A child: its exit status.
+    Status(ExitStatus),
+    /// A remote seat's process: its session closed or its link was lost
+    /// (its presence went), or the supervisor let it go.
+    Left,
+}
+
+impl std::fmt::Display for Exit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Exit::Status(st) => st.fmt(f),
+            Exit::Left => f.write_str("left the seat: its session closed or its link was lost"),
+        }
+    }
+}
+
+/// A process of the game (either host): its role, command line and exit
+/// once reaped.
 #[derive(Debug)]
 pub(crate) struct Proc {
     pub(crate) role: String,
     pub(crate) cmd: String,
-    pub(crate) child: Child,
-    pub(crate) exited: Option<ExitStatus>,
+    /// The child; `None` for a remote seat's process.
+    child: Option<Child>,
+    /// Its pid (a remote process's on its own host, 0 until it joined).
+    pub(crate) pid: u32,
+    /// A remote seat's process: set (by the link) when it left.
+    left: Option<Arc<AtomicBool>>,
+    pub(crate) exited: Option<Exit>,
     /// When [`Proc::poll`] first saw it gone.
     pub(crate) exited_at: Option<Instant>,
     /// A warm spare's standard input: one byte on it hands the spare its
@@ -41,20 +67,46 @@ impl Proc {
         })
     }
 
-    fn of(role: &str, cmd: String, child: Child) -> Proc {
+    /// The process of a remote seat, which another host starts (`cmd`
+    /// says how); the link sets `left` when its presence goes.
+    pub(crate) fn remote(role: &str, cmd: String, left: Arc<AtomicBool>) -> Proc {
         Proc {
             role: role.to_string(),
             cmd,
-            child,
+            child: None,
+            pid: 0,
+            left: Some(left),
             exited: None,
             exited_at: None,
             stdin: None,
         }
     }
 
-    pub(crate) fn poll(&mut self) -> Option<ExitStatus> {
+    fn of(role: &str, cmd: String, child: Child) -> Proc {
+        Proc {
+            role: role.to_string(),
+            cmd,
+            pid: child.id(),
+            child: Some(child),
+            left: None,
+            exited: None,
+            exited_at: None,
+            stdin: None,
+        }
+    }
+
+    /// Whether it is a remote seat's process.
+    pub(crate) fn is_remote(&self) -> bool {
+        self.child.is_none()
+    }
+
+    pub(crate) fn poll(&mut self) -> Option<Exit> {
         if self.exited.is_none() {
-            self.exited = self.child.try_wait().ok().flatten();
+            self.exited = match (&mut self.child, &self.left) {
+                (Some(c), _) => c.try_wait().ok().flatten().map(Exit::Status),
+                (None, Some(left)) => left.load(Ordering::Acquire).then_some(Exit::Left),
+                (None, None) => Some(Exit::Left),
+            };
             if self.exited.is_some() {
                 self.exited_at = Some(Instant::now());
             }
@@ -64,23 +116,43 @@ impl Proc {
 
     /// SIGTERM, for a child still attaching (it listens to no stop
     /// message yet): it stops at its next wait slice.
+    /// A remote seat's process that never joined is let go.
     pub(crate) fn terminate(&mut self) {
         if self.poll().is_none() {
-            // SAFETY: signalling our own, not yet reaped, child.
-            unsafe { libc::kill(self.child.id() as libc::pid_t, libc::SIGTERM) };
+            match &self.child {
+                // SAFETY: signalling our own, not yet reaped, child.
+                Some(c) => {
+                    unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
+                }
+                None => self.exited = Some(Exit::Left),
+            }
         }
     }
 
-    /// Kills it unless it is gone already, and reaps it.
+    /// Kills it unless it is gone already, and reaps it; a remote seat's
+    /// process is let go (the link tells it to leave the seat).
     pub(crate) fn kill(&mut self) {
         if self.poll().is_none() {
-            let _ = self.child.kill();
-            self.exited = self.child.wait().ok();
+            self.exited = match &mut self.child {
+                Some(c) => {
+                    let _ = c.kill();
+                    c.wait().ok().map(Exit::Status)
+                }
+                None => Some(Exit::Left),
+            };
         }
     }
 
     /// [`ProcessError::AttachTimeout`] for this process.
+    /// A remote seat's: no process took it within `timeout`.
     pub(crate) fn attach_timeout(&self, timeout: Duration) -> ProcessError {
+        if self.is_remote() {
+            return ProcessError::SeatNotTaken {
+                role: self.role.clone(),
+                cmd: self.cmd.clone(),
+                ms: timeout.as_millis() as u64,
+            };
+        }
         ProcessError::AttachTimeout {
             role: self.role.clone(),
             cmd: self.cmd.clone(),
@@ -89,7 +161,7 @@ impl Proc {
     }
 
     /// [`ProcessError::Exited`] (before it attached) for this process.
-    pub(crate) fn exited_early(&self, status: ExitStatus) -> ProcessError {
+    pub(crate) fn exited_early(&self, status: Exit) -> ProcessError {
         ProcessError::Exited {
             role: self.role.clone(),
             cmd: self.cmd.clone(),

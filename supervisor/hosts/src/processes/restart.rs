@@ -56,7 +56,7 @@ impl<L: Link> MultiProcess<L> {
         why: &str,
         kind: EventKind,
         argv: Option<Vec<String>>,
-    ) -> Result<Option<ExitStatus>, String> {
+    ) -> Result<Option<Exit>, String> {
         let crash = matches!(kind, EventKind::CrashRestart | EventKind::HangRestart);
         let role = self.seats[i].role.name();
         let old = self.seats[i].proc;
@@ -140,6 +140,12 @@ impl<L: Link> MultiProcess<L> {
         let m = match self.attach(i, deadline, false) {
             Ok(m) => m,
             Err(AttachFail::Exited(_, st)) => return Ok(Some(st)),
+            Err(AttachFail::TimedOut) if self.seats[i].remote => {
+                return Err(lost(format!(
+                    "no process took the remote seat again within {} ms",
+                    self.seat_wait.as_millis()
+                )));
+            }
             Err(AttachFail::TimedOut) => {
                 return Err(lost(format!(
                     "did not attach within {} ms",
@@ -196,8 +202,9 @@ impl<L: Link> MultiProcess<L> {
     fn seat_spare(&mut self, old: usize, spare: Proc) {
         let info = ProcessInfo {
             role: spare.role.clone(),
-            pid: spare.child.id(),
+            pid: spare.pid,
             state: "starting".into(),
+            remote: false,
         };
         self.procs[old] = spare;
         self.status.lock().expect("status lock").processes[old + 1] = info;

@@ -54,7 +54,8 @@ impl<L: Link> MultiProcess<L> {
             .filter_map(|s| s.spare.as_ref())
             .map(|p| ProcessInfo {
                 role: p.role.clone(),
-                pid: p.child.id(),
+                pid: p.pid,
+                remote: false,
                 state: "spare".into(),
             })
             .collect();

@@ -35,25 +35,55 @@ impl<L: Link> MultiProcess<L> {
         extra: &[&str],
     ) -> Result<usize, ProcessError> {
         let proc = Proc::spawn(role, argv, extra)?;
-        let pid = proc.child.id();
+        Ok(self.add_proc(proc))
+    }
+
+    /// Adds `proc` to the game's processes (and to `peg ctl status`);
+    /// returns its index in `procs`.
+    fn add_proc(&mut self, proc: Proc) -> usize {
+        let info = ProcessInfo {
+            role: proc.role.clone(),
+            pid: proc.pid,
+            state: "starting".into(),
+            remote: proc.is_remote(),
+        };
         self.procs.push(proc);
         self.status
             .lock()
             .expect("status lock")
             .processes
-            .push(ProcessInfo {
-                role: role.to_string(),
-                pid,
-                state: "starting".into(),
-            });
-        Ok(self.procs.len() - 1)
+            .push(info);
+        self.procs.len() - 1
+    }
+
+    /// What the host of seat `i`'s process runs to take the seat (a
+    /// remote seat's).
+    pub fn remote_command(&self, i: usize) -> String {
+        let s = &self.seats[i];
+        format!(
+            "peg-agent --game {} --role {} {} --keep-seat",
+            self.game,
+            s.role.name(),
+            s.link_args.join(" ")
+        )
     }
 
     /// Starts seat `i`'s agent (`--resume`: a restart) and returns its
-    /// index in `procs`.
+    /// index in `procs`. A remote seat's process is not started here: the
+    /// seat waits for one to join ([`Self::attach`]).
     pub(super) fn spawn_agent(&mut self, i: usize, resume: bool) -> Result<usize, ProcessError> {
         let s = &self.seats[i];
         let (role, argv) = (s.role.name(), s.argv.clone());
+        if s.remote {
+            let cmd = self.remote_command(i);
+            let left = self.link.remote_seat(i)?;
+            tracing::info!(
+                role,
+                wait_ms = self.seat_wait.as_millis() as u64,
+                "waiting for a process on another host to take the seat: {cmd}"
+            );
+            return Ok(self.add_proc(Proc::remote(role, cmd, left)));
+        }
         let mut extra = vec!["--game", &self.game, "--role", role];
         extra.extend(s.link_args.iter().map(String::as_str));
         if resume {
@@ -77,6 +107,7 @@ impl<L: Link> MultiProcess<L> {
         watch_all: bool,
     ) -> Result<MoveMsg, AttachFail> {
         let own = self.seats[i].proc;
+        let deadline = self.seat_deadline(i, deadline);
         let mut dead = None;
         let procs = &mut self.procs;
         let mut give_up = || exited_first(procs, own, watch_all, &mut dead);
@@ -87,7 +118,29 @@ impl<L: Link> MultiProcess<L> {
         if waited != Waited::Ready {
             return Err(AttachFail::from_wait(waited, dead));
         }
+        if let Some(pid) = self.link.holder_pid(i) {
+            self.procs[own].pid = pid;
+            if let Some(p) = self
+                .status
+                .lock()
+                .expect("status lock")
+                .processes
+                .get_mut(own + 1)
+            {
+                p.pid = pid;
+            }
+        }
         self.await_hello(i, deadline, watch_all)
+    }
+
+    /// The attach deadline of seat `i`: `deadline`, or for a remote seat
+    /// the seat wait from now (its process is started by hand or by
+    /// another host's process manager).
+    pub(super) fn seat_deadline(&self, i: usize, deadline: Instant) -> Instant {
+        match self.seats[i].remote {
+            true => Instant::now() + self.seat_wait,
+            false => deadline,
+        }
     }
 
     /// Waits for seat `i`'s hello on its connected link (see
@@ -143,7 +196,7 @@ fn exited_first(
     procs: &mut [Proc],
     own: usize,
     watch_all: bool,
-    dead: &mut Option<(usize, ExitStatus)>,
+    dead: &mut Option<(usize, Exit)>,
 ) -> bool {
     for (p, proc) in procs.iter_mut().enumerate() {
         if (watch_all || p == own)
@@ -160,13 +213,13 @@ fn exited_first(
 pub(super) enum AttachFail {
     TimedOut,
     /// Process `procs[.0]` exited first.
-    Exited(usize, ExitStatus),
+    Exited(usize, Exit),
     Stopped,
     Link(String),
 }
 
 impl AttachFail {
-    fn from_wait(w: Waited, dead: Option<(usize, ExitStatus)>) -> AttachFail {
+    fn from_wait(w: Waited, dead: Option<(usize, Exit)>) -> AttachFail {
         match (w, dead) {
             (_, Some((p, st))) => AttachFail::Exited(p, st),
             (Waited::TimedOut, None) => AttachFail::TimedOut,
@@ -250,6 +303,7 @@ impl<L: Link> MultiProcess<L> {
                 role: "supervisor".into(),
                 pid: std::process::id(),
                 state: "starting".into(),
+                remote: false,
             }],
             spares: Vec::new(),
         }));
@@ -270,6 +324,7 @@ impl<L: Link> MultiProcess<L> {
                 String::new()
             },
             finish_timeout: launch.attach_timeout,
+            seat_wait: launch.remote.wait,
             restart: launch.restart,
             requests,
             events: Vec::new(),
@@ -334,6 +389,7 @@ impl<L: Link> MultiProcess<L> {
                 restored_at: None,
                 spare: None,
                 spare_failures: 0,
+                remote: launch.remote.roles.contains(&a.role),
             });
             let i = self.seats.len() - 1;
             self.seats[i].proc = self.spawn_agent(i, false)?;
@@ -414,7 +470,13 @@ impl<L: Link> MultiProcess<L> {
         let proc = self.seats[i].proc;
         let m = match self.attach(i, deadline, true) {
             Ok(m) => m,
-            Err(AttachFail::TimedOut) => return Err(self.procs[proc].attach_timeout(timeout)),
+            Err(AttachFail::TimedOut) => {
+                let waited = match self.seats[i].remote {
+                    true => self.seat_wait,
+                    false => timeout,
+                };
+                return Err(self.procs[proc].attach_timeout(waited));
+            }
             Err(AttachFail::Exited(p, st)) => return Err(self.procs[p].exited_early(st)),
             Err(AttachFail::Stopped) => return Err(ProcessError::Interrupted),
             Err(AttachFail::Link(why)) => {

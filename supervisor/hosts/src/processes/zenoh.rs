@@ -18,6 +18,14 @@
 //! carry the next game's scenario, and a far agent has no game folder to
 //! read it from. The game's local folder (`/tmp/peg-uds-<h>-<pid>/`) holds
 //! `ctl.sock`.
+//!
+//! A remote seat (`--remote ROLE`) is one whose process the supervisor
+//! does not start: the link watches the presence (liveliness token) of
+//! the process that joined it and raises the seat's flag when it goes, so
+//! that the host takes it for a dead process; letting a holder go sends it
+//! a STOP first (a far process that is alive leaves, and joins again under
+//! `--keep-seat`). The supervisor's own presence is declared too, so that
+//! far agents see it go.
 
 use super::link::{Bytes, Inbound, Link};
 use super::uds::terrain_frames;
@@ -30,6 +38,8 @@ use peg_protocol::uds::{self, Join, TerrainHello, ToAgent, ToSupervisor};
 use peg_world::Terrain;
 use std::collections::VecDeque;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// One seat: its subscription, and the process that holds it.
@@ -44,6 +54,13 @@ struct ZenohSeat {
     joins: VecDeque<Join>,
     /// The holder was sent only the scenario: it said it had the layers.
     tail_only: bool,
+    /// A remote seat: raised when the process that joins it leaves.
+    remote: Option<Arc<AtomicBool>>,
+    /// A remote seat's watch of its holder's presence.
+    watch: Option<peg_net::Subscriber<()>>,
+    /// Processes refused the taken seat, logged once each (a standby
+    /// under `--keep-seat` asks every 50 ms).
+    refused: Vec<u32>,
 }
 
 /// The zenoh link. Field order is drop order: the ports, the session, then
@@ -56,6 +73,8 @@ pub struct ZenohLink {
     bytes: peg_net::ZBytes,
     game: String,
     endpoint: String,
+    /// The supervisor's presence, for far agents to watch.
+    _alive: peg_net::LivelinessToken,
     session: Session,
     dir: SocketDir,
 }
@@ -154,10 +173,14 @@ impl ZenohLink {
                 Some((h, _)) if *h == j.holder => {
                     resend |= s.tail_only && !j.have.contains(&digest);
                 }
-                _ => tracing::warn!(
-                    role = %s.role, pid = j.pid, holder = ?held.as_ref().map(|(_, p)| p),
-                    endpoint = %self.endpoint, "refused a seat: it is taken"
-                ),
+                _ if s.refused.contains(&j.pid) => {}
+                _ => {
+                    s.refused.push(j.pid);
+                    tracing::warn!(
+                        role = %s.role, pid = j.pid, holder = ?held.as_ref().map(|(_, p)| p),
+                        endpoint = %self.endpoint, "refused a seat: it is taken"
+                    )
+                }
             }
         }
         if resend {
@@ -179,6 +202,8 @@ impl Link for ZenohLink {
             None => peg_net::free_loopback_endpoint().map_err(net_err)?,
         };
         let session = peg_net::listen(&endpoint).map_err(net_err)?;
+        let alive = peg_net::declare_alive(&session, peg_net::supervisor_alive_key(&launch.game))
+            .map_err(net_err)?;
         let (hello, bytes) = terrain_frames(scenario_text, terrain)?;
         Ok(ZenohLink {
             seats: Vec::new(),
@@ -187,6 +212,7 @@ impl Link for ZenohLink {
             bytes: bytes.into(),
             game: launch.game.clone(),
             endpoint,
+            _alive: alive,
             session,
             dir,
         })
@@ -227,6 +253,9 @@ impl Link for ZenohLink {
             queue: VecDeque::new(),
             joins: VecDeque::new(),
             tail_only: false,
+            remote: None,
+            watch: None,
+            refused: Vec::new(),
         });
         Ok(vec![
             "--transport".into(),
@@ -236,9 +265,15 @@ impl Link for ZenohLink {
         ])
     }
 
+    /// A remote seat's holder is told to leave first: it may be alive (a
+    /// hang, `peg ctl restart`).
     fn reset_seat(&mut self, seat: usize) {
         self.pump();
+        if self.seats[seat].remote.is_some() && self.seats[seat].holder.is_some() {
+            let _ = self.send_msg(seat, &ToAgent::Obs(peg_protocol::wire::stop_msg()));
+        }
         let s = &mut self.seats[seat];
+        s.watch = None;
         s.holder = None;
         s.queue.clear();
         s.joins.clear();
@@ -263,6 +298,14 @@ impl Link for ZenohLink {
                 let s = &mut self.seats[seat];
                 tracing::debug!(role = %s.role, pid = j.pid, holder = %j.holder, "seat joined");
                 let cached = j.have.contains(&self.hello.digest);
+                if let Some(left) = &s.remote {
+                    let left = left.clone();
+                    let key = peg_net::alive_key(&self.game, &j.role, &j.holder);
+                    let gone = move || left.store(true, Ordering::Release);
+                    s.watch = Some(
+                        peg_net::on_gone(&self.session, key, gone).map_err(|e| e.to_string())?,
+                    );
+                }
                 s.holder = Some((j.holder, j.pid, to));
                 s.queue.clear();
                 s.tail_only = cached;
@@ -280,6 +323,16 @@ impl Link for ZenohLink {
                 self.file(sample);
             }
         }
+    }
+
+    fn remote_seat(&mut self, seat: usize) -> Result<Arc<AtomicBool>, ProcessError> {
+        let left = Arc::new(AtomicBool::new(false));
+        self.seats[seat].remote = Some(left.clone());
+        Ok(left)
+    }
+
+    fn holder_pid(&self, seat: usize) -> Option<u32> {
+        self.seats[seat].holder.as_ref().map(|(_, pid, _)| *pid)
     }
 
     fn send(&mut self, seat: usize, msg: &ObsMsg) -> Result<(), String> {
