@@ -248,9 +248,10 @@ impl Published {
     }
 }
 
-/// The last phase: serves until stopped, waking only when asked: attach
-/// requests (the terrain handed to new subscribers) and commits
-/// (republished as the game's state).
+/// The last phase: serves until stopped, waking when asked (attach
+/// requests: the terrain handed to new subscribers; commits, at most every
+/// few milliseconds) and once per wait slice; the commits are republished
+/// as the game's state.
 fn serve(
     args: &Args,
     terrain: &mut Published,
@@ -289,15 +290,18 @@ fn serve(
                 .terrain_ready
                 .notify()
                 .map_err(|e| peg_ipc::IpcError::iox("terrain ready", e))?;
-            while let Some(c) = commits
-                .receive()
-                .map_err(|e| peg_ipc::IpcError::iox("commit receive", e))?
-            {
-                shm::check_protocol(c.protocol)?;
-                state
-                    .send_copy(*c)
-                    .map_err(|e| peg_ipc::IpcError::iox("state send", e))?;
-            }
+        }
+        // The supervisor wakes the world for commits only every few
+        // milliseconds: a slice that ended unwoken takes them too, so that
+        // a watcher is never more than a slice behind.
+        while let Some(c) = commits
+            .receive()
+            .map_err(|e| peg_ipc::IpcError::iox("commit receive", e))?
+        {
+            shm::check_protocol(c.protocol)?;
+            state
+                .send_copy(*c)
+                .map_err(|e| peg_ipc::IpcError::iox("state send", e))?;
         }
         // After the commits: the supervisor commits the game's last state
         // and then stops the world, often in one wake-up, and a watcher

@@ -16,7 +16,7 @@ use peg_ipc::{Domain, IpcError, OwnerLock};
 use peg_protocol::shm::{self, GameState, MoveMsg, ObsMsg, TerrainHeader, services, world_event};
 use peg_world::Terrain;
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 type Slices = Publisher<ipc::Service, [u8], ()>;
 type SlicesIn = Subscriber<ipc::Service, [u8], ()>;
@@ -48,10 +48,19 @@ pub struct ShmLink {
     /// game's terrain is awaited, the last game's.
     current: String,
     stale: Option<String>,
+    /// When the world was last woken for commits ([`COMMIT_WAKE_EVERY`]).
+    commit_woken: Option<Instant>,
     node: Node<ipc::Service>,
     domain: Domain,
     _lock: OwnerLock,
 }
+
+/// The longest the world goes without being woken for the commits of a
+/// running game. Waking it every tick cost a fourth process a wake-up
+/// per tick on the agents' cores: 20 games took 0.49-0.53 s against
+/// 0.35-0.37 s without (docs/performance.md, "The world woken per
+/// tick"); a watcher redraws at most this often anyway.
+const COMMIT_WAKE_EVERY: Duration = Duration::from_millis(5);
 
 fn iox(what: &'static str) -> impl FnOnce(&dyn std::fmt::Debug) -> IpcError {
     move |e| IpcError::iox(what, e)
@@ -114,6 +123,7 @@ impl Link for ShmLink {
             world_args,
             current: terrain.view().digest(),
             stale: None,
+            commit_woken: None,
             node,
             domain,
             _lock: lock,
@@ -324,10 +334,22 @@ impl Link for ShmLink {
 
     /// The world is off the turn's critical path: a failed commit is
     /// logged, never fatal to the game.
+    /// Every commit is published; the world is woken for them at most
+    /// every [`COMMIT_WAKE_EVERY`], and always for a game's last state
+    /// (`docs/processes.md`, "Services"): between wake-ups its `commit`
+    /// subscriber keeps the newest states (safe overflow), which is all the
+    /// world republishes on `state` for watchers.
     fn commit(&mut self, st: GameState) {
         if let Err(e) = self.commit.send_copy(st) {
             tracing::warn!(error = ?e, "commit not sent to the world");
-        } else {
+            return;
+        }
+        let now = Instant::now();
+        let due = self
+            .commit_woken
+            .is_none_or(|t| now.duration_since(t) >= COMMIT_WAKE_EVERY);
+        if due || st.outcome != shm::outcome_code::RUNNING {
+            self.commit_woken = Some(now);
             let _ = self
                 .world
                 .notify_with_custom_event_id(EventId::new(world_event::COMMIT));
