@@ -64,7 +64,12 @@ pub enum NetworkError {
 /// The five compiled systems, `fis[0]` = FIS1.
 #[derive(Clone)]
 pub struct Network {
-    fis: [Evaluator; 5],
+    /// Shared, so that a clone (every agent built from one load: the
+    /// agents of a sweep's games, each game of processes that stay) costs
+    /// nothing: cloning the five compiled systems took about 1 ms of a
+    /// next game's 3 (docs/performance.md, "The world woken per tick").
+    /// Evaluation only reads them (its scratch space is per thread).
+    fis: std::sync::Arc<[Evaluator; 5]>,
 }
 
 impl std::fmt::Debug for Network {
@@ -86,7 +91,9 @@ impl Network {
         let Ok(fis) = <[Evaluator; 5]>::try_from(out) else {
             unreachable!("five shapes give five systems")
         };
-        Ok(Network { fis })
+        Ok(Network {
+            fis: std::sync::Arc::new(fis),
+        })
     }
 
     /// System `n` (1..=5).
