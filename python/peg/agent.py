@@ -262,12 +262,19 @@ def main(argv=None) -> int:
     terrain_sub = terrain_svc.subscriber_builder().create()
     terrain_ready = node.service_builder(d.service("terrain")).event().open_or_create().listener_builder().create()
     world = node.service_builder(d.service("world")).event().open_or_create().notifier_builder().create()
-    def take_terrain(deadline):
+    def take_terrain(deadline, last=None):
+        """The newest terrain sample whose digest is not `last` (a next
+        game's: its NEXT may come before the world publishes it, and a
+        sample of the last terrain may wait from a restarted world)."""
         sample = None
         while sample is None:
             world.notify_with_custom_event_id(iox.EventId.new(WORLD_ATTACH))
             terrain_ready.timed_wait(iox.Duration.from_millis(100))
-            sample = terrain_sub.receive()
+            newer = terrain_sub.receive()
+            while newer is not None:
+                sample, newer = newer, terrain_sub.receive()
+            if sample is not None and bytes(sample.user_header().contents.digest) == last:
+                sample = None
             if sample is None and time.monotonic() > deadline:
                 print(f"peg.agent: no terrain from the world of game `{args.game}`", file=sys.stderr)
                 return None
@@ -321,8 +328,9 @@ def main(argv=None) -> int:
             # the hello again. The policy sees the same observations.
             t0 = time.perf_counter_ns()
             if latest.x != 0:
+                last = bytes(terrain.sample.user_header().contents.digest)
                 terrain = None  # the old sample is released first
-                terrain = take_terrain(time.monotonic() + args.attach_timeout_ms / 1000)
+                terrain = take_terrain(time.monotonic() + args.attach_timeout_ms / 1000, last)
                 if terrain is None:
                     return 2
             hello.decision_ns = time.perf_counter_ns() - t0

@@ -154,6 +154,63 @@ fn an_agent_restarted_in_a_later_game_plays_that_game_on() {
     }
 }
 
+/// A world that dies mid-game is restarted and publishes that game's
+/// terrain again, so a sample of it can wait in the agents' subscribers
+/// when the next game, on a new terrain, sends its NEXT before the world
+/// has the new one: the agents must take the new terrain, not that copy.
+/// The world's command is a script that kills its first `peg-world` 0.3 s
+/// in (the rover slowed to 2 ms a tick, so the first game is still on);
+/// every game is the in-process one.
+#[test]
+fn a_world_restarted_mid_game_leaves_no_stale_terrain_for_the_next() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The default scenario's terrain follows the game seed: each seed
+    // brings a new one (a preset's terrain seed is fixed).
+    std::fs::write(d.join("s.toml"), "mode = \"single-learn\"\n").unwrap();
+    let base = ["s.toml", "--runs", "1", "--seeds", "3"];
+    let (inproc, _) = learn(&[&base[..], &["--in-process"]].concat(), d);
+    let script = d.join("world.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh
+if [ -e \"$0.died\" ]; then exec {world} \"$@\"; fi
+             touch \"$0.died\"
+{world} \"$@\" &
+sleep 0.3
+kill -9 $!
+wait
+exit 1
+",
+            world = bin("peg-world").display()
+        ),
+    )
+    .unwrap();
+    let sh = format!("sh {}", script.display());
+    let slow = agent_cmd("--delay-ms 2");
+    let game = game_id("series-world");
+    let args = [
+        &base[..],
+        &["--game", &game, "--world-cmd", &sh, "--rover-cmd", &slow],
+    ]
+    .concat();
+    let (kept, _) = learn(&args, d);
+    assert_eq!(hashes(&kept), hashes(&inproc));
+    let world_restarts: u64 = kept["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["world_restarts"].as_u64().unwrap_or(0))
+        .sum();
+    assert_eq!(world_restarts, 1, "the world died once: {kept}");
+    assert_eq!(
+        kept["runs"][0]["world_restarts"], 1,
+        "in the first game, with two to follow"
+    );
+    assert_clean(&format!("{game}-1"));
+}
+
 /// The `(key, trajectory_hash)` rows of a sweep's CSV, sorted.
 fn rows(d: &Path, csv: &str) -> Vec<(String, String)> {
     let mut r = csv::Reader::from_path(d.join(csv)).unwrap();

@@ -425,7 +425,20 @@ fn serve_next(
     args: &Args,
 ) -> Result<Served> {
     let (view, text) = shm::terrain_view(header, bytes)?;
-    let (agent, rates) = game.build(text, args)?;
+    let built = game.build(text, args)?;
+    serve_built(link, next, view, built, learns, started, args)
+}
+
+/// [`serve_next`] with the next game's agent and rates `built` already.
+fn serve_built(
+    link: &mut impl Link,
+    next: &ObsMsg,
+    view: TerrainView<'_>,
+    (agent, rates): (Player, Option<Rates>),
+    learns: bool,
+    started: Instant,
+    args: &Args,
+) -> Result<Served> {
     if rates.is_some() != learns {
         bail!("a next game that learns where the last did not, or the other way");
     }

@@ -4,7 +4,7 @@
 //! value services (learning modes) and `restore/<role>` (a restart).
 
 use super::{
-    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_next,
+    Args, Bytes, GameText, Link, Preload, Received, Served, attach_agent, serve, serve_built,
 };
 use anyhow::{Context, Result, bail};
 use iceoryx2::port::listener::Listener;
@@ -161,40 +161,25 @@ pub fn run(args: &Args) -> Result<()> {
         args,
         super::first_start(args),
     )?;
-    // Next games on this process: the scenario from the game folder and,
-    // when the terrain changed, the world's new sample.
+    // Next games on this process: the scenario from the game folder (the
+    // agent built from it while the world loads the terrain: the NEXT
+    // comes first) and, when the terrain changed, the world's new sample.
     while let Served::Next(m) = served {
         let started = Instant::now();
         game.next(dir)?;
+        let built = game.build("", args)?;
         if m.x != 0 {
+            let last = sample.user_header().digest_str().to_string();
             drop(sample);
-            let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
-            let Some((s, _)) = ports.wait(args, deadline)? else {
+            let Some(s) = ports.next_sample(args, &last)? else {
                 return Ok(());
             };
             sample = s;
-            // The newest sample is the next game's: the world published it
-            // before the NEXT was sent (an older one may wait here from a
-            // world restarted during the last game).
-            while let Some(s) = ports
-                .terrain
-                .receive()
-                .map_err(|e| iox("terrain receive")(&e))?
-            {
-                sample = s;
-            }
         }
         let learns = link.values.is_some();
         let header = *sample.user_header();
-        served = serve_next(
-            &mut link,
-            &m,
-            &mut game,
-            (&header, shm::terrain_bytes(sample.payload())),
-            learns,
-            started,
-            args,
-        )?;
+        let (view, _) = shm::terrain_view(&header, shm::terrain_bytes(sample.payload()))?;
+        served = serve_built(&mut link, &m, view, built, learns, started, args)?;
     }
     Ok(())
 }
@@ -219,6 +204,31 @@ impl TerrainPorts {
             terrain_ready: services::listener(node, domain, shm::TERRAIN)?,
             world: services::notifier(node, domain, shm::WORLD_EVENTS)?,
         })
+    }
+
+    /// A next game's terrain: the newest sample the world publishes whose
+    /// digest is not the last game's `last` (a sample of the last terrain
+    /// can wait here from a world restarted during the last game, and the
+    /// new one may not be published yet when the NEXT comes). `None` on a
+    /// stop signal.
+    fn next_sample(&self, args: &Args, last: &str) -> Result<Option<TerrainSample>> {
+        let deadline = Instant::now() + Duration::from_millis(args.attach_timeout_ms);
+        loop {
+            let Some((mut sample, _)) = self.wait(args, deadline)? else {
+                return Ok(None);
+            };
+            while let Some(s) = self
+                .terrain
+                .receive()
+                .map_err(|e| iox("terrain receive")(&e))?
+            {
+                sample = s;
+            }
+            if sample.user_header().digest_str() != last {
+                return Ok(Some(sample));
+            }
+            tracing::debug!(digest = last, "a sample of the last terrain, passed over");
+        }
     }
 
     /// Attach, second phase: asks the world for the terrain until its

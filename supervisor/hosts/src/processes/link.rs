@@ -109,12 +109,19 @@ pub trait Link: Sized {
     /// Blocks up to `timeout` for something from one of `seats`.
     fn block(&mut self, seats: &[usize], timeout: Duration) -> Result<(), String>;
 
+    /// Links with a world, first at a next game: writes its scenario as
+    /// the game folder's `GAME_FILE`, so that the agents, sent the NEXT
+    /// right after, build their agents while the world loads the terrain
+    /// ([`Link::next_game`]).
+    fn announce_next(&mut self, _scenario_text: &str) -> Result<(), ProcessError> {
+        Ok(())
+    }
     /// A next game on the processes of the last (`docs/processes.md`,
-    /// "Processes that stay"): writes its scenario as the game folder's
-    /// `GAME_FILE` and, where the link keeps it, its terrain
-    /// (`terrain_changed`: not the last game's). A link with a world
-    /// hands both to it; [`Link::world_digest`] then gives the new
-    /// terrain's digest once the world serves it.
+    /// "Processes that stay"): where the link keeps them, its scenario
+    /// and terrain (`terrain_changed`: not the last game's). A link with
+    /// a world hands both to it (the scenario went to the agents in
+    /// [`Link::announce_next`]); [`Link::world_digest`] then gives the
+    /// new terrain's digest once the world serves it.
     fn next_game(
         &mut self,
         scenario_text: &str,

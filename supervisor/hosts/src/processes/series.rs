@@ -66,23 +66,25 @@ impl<L: Link> MultiProcess<L> {
             String::new()
         };
         self.reset_host(&ours);
-        self.link
-            .next_game(&portable(scenario).to_toml(), terrain, changed)?;
+        let text = portable(scenario).to_toml();
+        self.seq += 1;
+        let next = wire::next_msg(self.games, changed, self.seq);
+        // With a world, the agents get the NEXT first and rebuild while the
+        // world loads the terrain (they wait for its new sample); without,
+        // the terrain frames follow the NEXT, so they are made first.
+        if L::WORLD {
+            self.link.announce_next(&text)?;
+            self.send_next_all(&next, scenario, learners)?;
+        }
+        self.link.next_game(&text, terrain, changed)?;
         let deadline = Instant::now() + self.finish_timeout;
         if L::WORLD && changed {
             self.world_ready(deadline, self.finish_timeout, false)?;
         }
         self.terrain_digest = ours;
         let open = started.elapsed();
-        self.seq += 1;
-        let next = wire::next_msg(self.games, changed, self.seq);
-        for i in 0..self.seats.len() {
-            self.reset_seat(i, scenario, learners)?;
-            if let Err(why) = self.link.send_next(i, &next) {
-                return Err(
-                    agent_err(self.seats[i].role, format!("next game not sent: {why}")).into(),
-                );
-            }
+        if !L::WORLD {
+            self.send_next_all(&next, scenario, learners)?;
         }
         for i in 0..self.seats.len() {
             self.attach_next(i, deadline)?;
@@ -102,6 +104,24 @@ impl<L: Link> MultiProcess<L> {
             ms = self.stats.started.as_secs_f64() * 1e3,
             "next game"
         );
+        Ok(())
+    }
+
+    /// Every seat reset for the next game and sent its NEXT `next`.
+    fn send_next_all(
+        &mut self,
+        next: &peg_protocol::shm::ObsMsg,
+        scenario: &Scenario,
+        learners: &[(AgentRole, Learner)],
+    ) -> Result<(), ProcessError> {
+        for i in 0..self.seats.len() {
+            self.reset_seat(i, scenario, learners)?;
+            if let Err(why) = self.link.send_next(i, next) {
+                return Err(
+                    agent_err(self.seats[i].role, format!("next game not sent: {why}")).into(),
+                );
+            }
+        }
         Ok(())
     }
 

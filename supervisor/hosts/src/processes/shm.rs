@@ -272,6 +272,13 @@ impl Link for ShmLink {
     /// restarted now loads the new game's), then tells the world; a
     /// changed terrain's sample is waited for with `world_digest`, which
     /// passes over the last game's.
+    fn announce_next(&mut self, scenario_text: &str) -> Result<(), ProcessError> {
+        replace_file(
+            &self.domain.root().join(shm::GAME_FILE),
+            scenario_text.as_bytes(),
+        )
+    }
+
     fn next_game(
         &mut self,
         scenario_text: &str,
@@ -293,7 +300,6 @@ impl Link for ShmLink {
         }
         replace_file(&root.join("terrain.sha256"), self.current.as_bytes())?;
         replace_file(&root.join("scenario.toml"), scenario_text.as_bytes())?;
-        replace_file(&root.join(shm::GAME_FILE), scenario_text.as_bytes())?;
         self.world
             .notify_with_custom_event_id(EventId::new(world_event::NEXT))
             .map_err(|e| iox("world next")(&e))?;
