@@ -35,6 +35,9 @@ use std::time::{Duration, Instant};
 /// How often a join is repeated until the terrain comes.
 const JOIN_EVERY: Duration = Duration::from_millis(50);
 
+/// `--keep-seat`: the longest single try to connect to the supervisor.
+const KEEP_SEAT_CONNECT: Duration = Duration::from_secs(1);
+
 /// `--keep-seat`: the pause before joining again after a failure.
 const REJOIN_PAUSE: Duration = Duration::from_millis(500);
 
@@ -94,7 +97,14 @@ fn run_seat(args: &Args) -> Result<()> {
     // arrival to the view ready (as over a socket, not the wait for the
     // supervisor to answer the join).
     let attach_started = Instant::now();
-    let session = match peg_net::connect(endpoint, timeout) {
+    // Under --keep-seat a connect that fails is tried again: in short
+    // tries, so that a stop signal (a process manager's SIGTERM) is
+    // answered within one, as zenoh's connect cannot be interrupted.
+    let connect_for = match args.keep_seat {
+        true => timeout.min(KEEP_SEAT_CONNECT),
+        false => timeout,
+    };
+    let session = match peg_net::connect(endpoint, connect_for) {
         Err(e) if args.keep_seat => return Err(NoSeat(e.to_string()).into()),
         s => s?,
     };
