@@ -167,6 +167,7 @@ pub fn run(args: &Args) -> Result<()> {
     while let Served::Next(m) = served {
         let started = Instant::now();
         game.next(dir)?;
+        // From game.toml, just read: no terrain copy is needed.
         let built = game.build("", args)?;
         if m.x != 0 {
             let last = sample.user_header().digest_str().to_string();

@@ -115,13 +115,13 @@ impl Proc {
     }
 
     /// SIGTERM, for a child still attaching (it listens to no stop
-    /// message yet): it stops at its next wait slice.
-    /// A remote seat's process that never joined is let go.
+    /// message yet): it stops at its next wait slice. A remote seat's
+    /// process that never joined is let go.
     pub(crate) fn terminate(&mut self) {
         if self.poll().is_none() {
             match &self.child {
-                // SAFETY: signalling our own, not yet reaped, child.
                 Some(c) => {
+                    // SAFETY: signalling our own, not yet reaped, child.
                     unsafe { libc::kill(c.id() as libc::pid_t, libc::SIGTERM) };
                 }
                 None => self.exited = Some(Exit::Left),
@@ -143,8 +143,9 @@ impl Proc {
         }
     }
 
-    /// [`ProcessError::AttachTimeout`] for this process.
-    /// A remote seat's: no process took it within `timeout`.
+    /// [`ProcessError::AttachTimeout`] for this process; for a remote
+    /// seat's, [`ProcessError::SeatNotTaken`] (no process took it within
+    /// `timeout`).
     pub(crate) fn attach_timeout(&self, timeout: Duration) -> ProcessError {
         if self.is_remote() {
             return ProcessError::SeatNotTaken {

@@ -268,10 +268,8 @@ impl Link for ShmLink {
         peg_ipc::timed_wait(&self.wake, timeout, |_| {}).map_err(|e| e.to_string())
     }
 
-    /// Rewrites the world's files in place (renamed into place: a world
-    /// restarted now loads the new game's), then tells the world; a
-    /// changed terrain's sample is waited for with `world_digest`, which
-    /// passes over the last game's.
+    /// `game.toml`, renamed into place, before the NEXT (an agent reads it
+    /// as soon as the NEXT comes).
     fn announce_next(&mut self, scenario_text: &str) -> Result<(), ProcessError> {
         replace_file(
             &self.domain.root().join(shm::GAME_FILE),
@@ -279,6 +277,10 @@ impl Link for ShmLink {
         )
     }
 
+    /// Rewrites the world's files in place (renamed into place: a world
+    /// restarted now loads the new game's), then tells the world; a
+    /// changed terrain's sample is waited for with `world_digest`, which
+    /// passes over the last game's.
     fn next_game(
         &mut self,
         scenario_text: &str,
@@ -340,6 +342,7 @@ impl Link for ShmLink {
 
     /// The world is off the turn's critical path: a failed commit is
     /// logged, never fatal to the game.
+    ///
     /// Every commit is published; the world is woken for them at most
     /// every [`COMMIT_WAKE_EVERY`], and always for a game's last state
     /// (`docs/processes.md`, "Services"): between wake-ups its `commit`
