@@ -402,6 +402,18 @@ impl AgentRole {
     }
 }
 
+/// A role by its [`AgentRole::name`] (the command-line flags naming one).
+impl std::str::FromStr for AgentRole {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<AgentRole, String> {
+        [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer]
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| format!("`{s}`: expected rover, evader or pursuer"))
+    }
+}
+
 /// An agent of a resolved game: role, attributes and checked positions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct GameAgent {

@@ -53,7 +53,7 @@ struct Args {
     #[arg(long, value_name = "ID")]
     game: String,
     /// rover, evader or pursuer.
-    #[arg(long, value_name = "ROLE", value_parser = parse_role)]
+    #[arg(long, value_name = "ROLE")]
     role: AgentRole,
     /// Give up attaching to the terrain after this long.
     #[arg(long, value_name = "MS", default_value_t = 10_000)]
@@ -140,15 +140,6 @@ struct Args {
     /// (docs/policies.md). Overrides the scenario's `policy` of this role.
     #[arg(long, value_name = "NAME")]
     policy: Option<Policy>,
-}
-
-fn parse_role(s: &str) -> Result<AgentRole, String> {
-    match s {
-        "rover" => Ok(AgentRole::Rover),
-        "evader" => Ok(AgentRole::Evader),
-        "pursuer" => Ok(AgentRole::Pursuer),
-        _ => Err(format!("`{s}`: expected rover, evader or pursuer")),
-    }
 }
 
 fn main() -> ExitCode {

@@ -53,7 +53,7 @@ pub struct RunArgs {
     /// --game ID --role ROLE --transport zenoh --connect ENDPOINT
     /// --keep-seat`, printed when the game starts), and that host starts
     /// it again after a fault (docs/processes.md, "Remote seats").
-    #[arg(long, value_name = "ROLE", value_parser = parse_agent_role)]
+    #[arg(long, value_name = "ROLE")]
     pub remote: Vec<peg_world::scenario::AgentRole>,
     /// How long a remote seat waits for its process, at the start and
     /// after each fault.
@@ -97,14 +97,6 @@ pub struct RunArgs {
     /// --turn-delay-ms); q, Esc or Ctrl-C stops it (exit 130).
     #[arg(long)]
     pub watch: bool,
-}
-
-fn parse_agent_role(s: &str) -> Result<peg_world::scenario::AgentRole, String> {
-    use peg_world::scenario::AgentRole;
-    [AgentRole::Rover, AgentRole::Evader, AgentRole::Pursuer]
-        .into_iter()
-        .find(|r| r.name() == s)
-        .ok_or_else(|| format!("`{s}`: expected rover, evader or pursuer"))
 }
 
 /// `--transport` of `peg run`.
