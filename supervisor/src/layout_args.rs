@@ -162,14 +162,13 @@ pub fn play(
             Some(e) => e.clone(),
             None => peg_net::free_loopback_endpoint()?,
         };
-        for role in &remote.roles {
+        let link_args = processes::ZenohLink::seat_args(&endpoint);
+        for &role in &remote.roles {
             eprintln!(
-                "peg: the {} seat is remote; waiting up to {} s for it. On the agent's host run:\n  \
-                 peg-agent --game {} --role {} --transport zenoh --connect {endpoint} --keep-seat",
+                "peg: the {} seat is remote; waiting up to {} s for it. On the agent's host run:\n  {}",
                 role.name(),
                 remote.wait.as_secs_f64(),
-                opts.game,
-                role.name()
+                processes::remote_agent_command(&opts.game, role, &link_args)
             );
         }
         launch.listen = Some(endpoint);

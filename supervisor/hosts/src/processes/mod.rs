@@ -230,6 +230,16 @@ pub struct RemoteSeats {
     pub wait: Duration,
 }
 
+/// What the host of a remote seat runs to take it: `peg-agent --game ID
+/// --role ROLE`, the link's arguments (`link_args`), `--keep-seat`.
+pub fn remote_agent_command(game: &str, role: AgentRole, link_args: &[String]) -> String {
+    format!(
+        "peg-agent --game {game} --role {} {} --keep-seat",
+        role.name(),
+        link_args.join(" ")
+    )
+}
+
 /// Restarts of agent processes that die or hang during a game: each is
 /// restarted from the state after its last answer, at most `max_restarts`
 /// times per agent (a fault beyond that ends the game with an error),

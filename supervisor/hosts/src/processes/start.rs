@@ -56,18 +56,6 @@ impl<L: Link> MultiProcess<L> {
         self.procs.len() - 1
     }
 
-    /// What the host of seat `i`'s process runs to take the seat (a
-    /// remote seat's).
-    pub fn remote_command(&self, i: usize) -> String {
-        let s = &self.seats[i];
-        format!(
-            "peg-agent --game {} --role {} {} --keep-seat",
-            self.game,
-            s.role.name(),
-            s.link_args.join(" ")
-        )
-    }
-
     /// Starts seat `i`'s agent (`--resume`: a restart) and returns its
     /// index in `procs`. A remote seat's process is not started here: the
     /// seat waits for one to join ([`Self::attach`]).
@@ -75,7 +63,7 @@ impl<L: Link> MultiProcess<L> {
         let s = &self.seats[i];
         let (role, argv) = (s.role.name(), s.argv.clone());
         if s.remote {
-            let cmd = self.remote_command(i);
+            let cmd = remote_agent_command(&self.game, s.role, &s.link_args);
             let left = self.link.remote_seat(i)?;
             tracing::info!(
                 role,

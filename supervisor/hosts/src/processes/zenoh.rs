@@ -84,6 +84,14 @@ fn net_err(e: NetError) -> ProcessError {
 }
 
 impl ZenohLink {
+    /// What an agent's command line gets after `--game ID --role ROLE` to
+    /// take a seat of the supervisor listening on `endpoint`.
+    pub fn seat_args(endpoint: &str) -> Vec<String> {
+        ["--transport", "zenoh", "--connect", endpoint]
+            .map(String::from)
+            .to_vec()
+    }
+
     fn put(&mut self, seat: usize, bytes: impl Into<peg_net::ZBytes>) -> Result<(), String> {
         let (_, _, to) = self.seats[seat].holder.as_ref().ok_or("not joined")?;
         peg_net::put(to, bytes).map_err(|e| e.to_string())
@@ -257,12 +265,7 @@ impl Link for ZenohLink {
             watch: None,
             refused: Vec::new(),
         });
-        Ok(vec![
-            "--transport".into(),
-            "zenoh".into(),
-            "--connect".into(),
-            self.endpoint.clone(),
-        ])
+        Ok(ZenohLink::seat_args(&self.endpoint))
     }
 
     /// A remote seat's holder is told to leave first: it may be alive (a
