@@ -106,6 +106,11 @@ pub fn json(o: &Output, what: &str) -> Value {
         .unwrap_or_else(|e| panic!("{what}: not JSON ({e}): {}", stdout(o)))
 }
 
+/// A zenoh endpoint on loopback whose port is free now.
+pub fn free_endpoint() -> String {
+    peg_net::free_loopback_endpoint().expect("a free loopback port")
+}
+
 /// A game id unique to this test process and `name`.
 pub fn game_id(name: &str) -> String {
     format!("t{}-{name}", std::process::id())

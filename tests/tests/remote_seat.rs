@@ -7,14 +7,11 @@
 //! games in a row on one far process and a supervisor killed in between.
 
 use peg_tests::{
-    StartedGame, assert_no_leftovers, bin, game_id, json, peg, running, signal, status, stderr,
+    StartedGame, assert_no_leftovers, bin, free_endpoint, game_id, json, peg, running, signal,
+    status, stderr,
 };
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn free_endpoint() -> String {
-    peg_net::free_loopback_endpoint().unwrap()
-}
 
 /// The game's trajectory hash when played in process.
 fn in_process_hash(base: &[&str], dir: &std::path::Path) -> serde_json::Value {
@@ -23,6 +20,17 @@ fn in_process_hash(base: &[&str], dir: &std::path::Path) -> serde_json::Value {
         dir,
     );
     json(&o, "in process")["trajectory_hash"].clone()
+}
+
+/// `peg run` arguments: `base`, over zenoh at `endpoint`, `role`'s seat
+/// remote.
+fn remote_args<'a>(base: &[&'a str], endpoint: &'a str, role: &'a str) -> Vec<&'a str> {
+    [
+        base,
+        &["--transport", "zenoh", "--listen", endpoint],
+        &["--remote", role, "--seat-wait-ms", "20000"],
+    ]
+    .concat()
 }
 
 /// `peg-agent` for `role` of `game` at `endpoint`, with `extra` options.
@@ -57,12 +65,7 @@ fn a_remote_seat_is_refilled_by_its_own_host_after_a_crash() {
     let game = game_id("remote-crash");
     let endpoint = free_endpoint();
     let base = ["--preset", "sim10", "--seed", "2"];
-    let args = [
-        &base[..],
-        &["--transport", "zenoh", "--listen", &endpoint],
-        &["--remote", "evader", "--seat-wait-ms", "20000"],
-    ]
-    .concat();
+    let args = remote_args(&base, &endpoint, "evader");
     let g = StartedGame::start(&game, &args);
     // The far host's manager: start the agent again whenever it fails,
     // until one ends well (its game over).
@@ -112,12 +115,7 @@ fn one_keep_seat_process_serves_games_in_a_row_and_a_ctl_restart() {
     let game = game_id("remote-keep");
     let endpoint = free_endpoint();
     let base = ["--preset", "sim10", "--seed", "3"];
-    let zenoh = [
-        &base[..],
-        &["--transport", "zenoh", "--listen", &endpoint],
-        &["--remote", "pursuer", "--seat-wait-ms", "20000"],
-    ]
-    .concat();
+    let zenoh = remote_args(&base, &endpoint, "pursuer");
     let want = in_process_hash(&base, dir.path());
     let mut agent = far_agent(&game, "pursuer", &endpoint, &["--keep-seat"]);
 

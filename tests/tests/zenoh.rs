@@ -7,13 +7,9 @@
 //! every transport (`peg_tests::TRANSPORTS`: restarts.rs, series.rs,
 //! uds.rs).
 
-use peg_tests::{assert_no_leftovers, bin, game_id, json, peg, stderr, untimed};
+use peg_tests::{assert_no_leftovers, bin, free_endpoint, game_id, json, peg, stderr, untimed};
 use std::process::{Command, Stdio};
 use std::time::Duration;
-
-fn free_endpoint() -> String {
-    peg_net::free_loopback_endpoint().unwrap()
-}
 
 #[test]
 fn the_same_game_over_zenoh_as_in_process() {
