@@ -190,7 +190,8 @@ fn bad_endpoints_and_an_unreachable_supervisor_are_clear_errors() {
     assert!(stderr(&o).contains("tcp/HOST:PORT"), "{}", stderr(&o));
 }
 
-/// `--terrain-cache DIR`: the first game's agents keep the layers, the
+/// `--terrain-cache DIR`: the first game's agents keep the layers (the
+/// second to join may already find the first's copy), the
 /// next game's take them from there (only the scenario crosses); a cached
 /// copy that does not match its digest is removed, the whole terrain sent
 /// after all and kept again; every game is the in-process one.
@@ -231,9 +232,12 @@ fn agents_with_a_terrain_cache_take_the_layers_from_it_and_check_them() {
         .collect();
     assert_eq!(files.len(), 1, "{files:?}");
     let kept = std::fs::read(&files[0]).unwrap();
-    assert!(!first.contains("terrain layers from the cache"), "{first}");
+    // The two agents share the folder: the one that joins second may
+    // already find what the first kept, but one of them got the layers whole.
+    let from_cache = |log: &str| log.matches("terrain layers from the cache").count();
+    assert!(from_cache(&first) <= 1, "{first}");
     let second = play("cache-2");
-    assert!(second.contains("terrain layers from the cache"), "{second}");
+    assert_eq!(from_cache(&second), 2, "{second}");
     // A cached copy gone bad: one byte changed, the length kept.
     let mut bad = kept.clone();
     bad[kept.len() / 2] ^= 0xff;
