@@ -15,7 +15,7 @@ pub mod orphan;
 pub mod process;
 pub mod uds;
 
-pub use orphan::{Parent, stop_with_parent};
+pub use orphan::{Parent, SUPERVISOR_PID_ENV, stop_with_parent};
 
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -135,6 +135,13 @@ impl Domain {
             &iceoryx2::prelude::Path::new(root_str.as_bytes())
                 .expect("domain root is a valid path"),
         );
+        // No scan of every node of the domain at every service open: it was
+        // some 40 % of the CPU an agent's ports cost at its start
+        // (docs/performance.md, "Start-up without a fork or a scan per
+        // open"). The supervisor cleans up the dead nodes itself where a
+        // process died (before a restart, at a warm spare's takeover), and
+        // node creation still cleans up.
+        config.global.service.cleanup_dead_nodes_on_open = false;
         Domain {
             game,
             hash,

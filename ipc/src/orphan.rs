@@ -3,11 +3,14 @@
 //! game's domain, so nothing of the game stays in `/dev/shm`
 //! (`docs/processes.md`, "Start, stop, faults").
 //!
-//! The supervisor starts every child with `PR_SET_PDEATHSIG = SIGKILL`
-//! (any program dies with it). A peg process that knows how to leave
-//! cleanly swaps that for SIGTERM ([`stop_with_parent`]), which only sets
-//! the stop flag every wait checks; it then drops its node and ports and
-//! calls [`Domain::remove_if_abandoned`].
+//! The supervisor starts other programs with `PR_SET_PDEATHSIG = SIGKILL`
+//! (any program dies with it). peg's own child processes set the signal
+//! themselves, to SIGTERM ([`stop_with_parent`]), which only sets the stop
+//! flag every wait checks; they then drop their node and ports and call
+//! [`Domain::remove_if_abandoned`]. They are told their supervisor's pid
+//! ([`SUPERVISOR_PID_ENV`]), so that one which died before the signal
+//! was set is seen too; that is what lets the supervisor start them
+//! without a fork of itself (`peg_hosts::child`).
 
 use crate::{Domain, LOCK_FILE, request_stop, try_lock};
 use std::fs::File;
@@ -18,6 +21,10 @@ use std::time::{Duration, Instant};
 /// few milliseconds each, a live owner (a new game with the same id) for
 /// its whole game.
 const LOCK_WAIT: Duration = Duration::from_millis(300);
+
+/// The environment variable in which the supervisor gives the pid of the
+/// process a peg child must die with (its parent, the supervisor).
+pub const SUPERVISOR_PID_ENV: &str = "PEG_SUPERVISOR_PID";
 
 /// The process that started this one, as it was at [`stop_with_parent`].
 #[derive(Debug, Clone, Copy)]
@@ -56,16 +63,22 @@ impl Parent {
 /// Makes the death of the parent (the supervisor) a stop request: the
 /// kernel sends SIGTERM, which [`crate::install_stop_signals`] (call it
 /// first) turns into the stop flag, so the process leaves at its next wait
-/// slice and can clean up. Replaces the SIGKILL the supervisor set before
-/// `exec`; the signal is set before the parent is looked at, so a parent
+/// slice and can clean up. The parent is the pid in
+/// [`SUPERVISOR_PID_ENV`] when the supervisor gave one (it started this
+/// process without setting a signal), else whoever started it (by hand, a
+/// script, or a supervisor that set SIGKILL before `exec`, replaced
+/// here). The signal is set before the parent is looked at, so a parent
 /// that dies in between is seen by one or the other.
 ///
-/// The kernel sends the signal when the *thread* that forked this process
-/// ends; the supervisor spawns its children from the thread that plays
-/// the game, which lives as long as they do.
+/// The kernel sends the signal when the *thread* that started this
+/// process ends; the supervisor spawns its children from the thread that
+/// plays the game, which lives as long as they do.
 pub fn stop_with_parent() -> Parent {
+    let told = std::env::var(SUPERVISOR_PID_ENV)
+        .ok()
+        .and_then(|v| v.parse::<libc::pid_t>().ok());
     // SAFETY: getppid and prctl(PR_SET_PDEATHSIG) have no memory effects.
-    let pid = unsafe { libc::getppid() };
+    let pid = told.unwrap_or_else(|| unsafe { libc::getppid() });
     unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
     let parent = Parent { pid };
     // SAFETY: as above.

@@ -431,3 +431,36 @@ fn a_lone_agent_leaves_nothing_behind() {
     );
     assert_clean(&game);
 }
+
+/// peg's own children are started without a fork (`peg_hosts::child`) and
+/// set their parent-death signal themselves, told the supervisor's pid: one
+/// whose supervisor is already gone when it starts (the pid it is told is
+/// not its parent's) stops at once instead of waiting out its attach
+/// timeout, and leaves nothing behind.
+#[test]
+fn a_child_told_of_a_supervisor_that_is_gone_stops_at_once() {
+    let game = game_id("orphan-at-start");
+    let started = Instant::now();
+    let mut agent = Command::new(bin("peg-agent"))
+        .args(["--game", &game, "--role", "evader"])
+        .args(["--attach-timeout-ms", "60000"])
+        // pid 1 is never this test's process, the agent's parent.
+        .env(peg_ipc::SUPERVISOR_PID_ENV, "1")
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("peg-agent runs");
+    let status = loop {
+        if let Some(s) = agent.try_wait().unwrap() {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(30) {
+            let _ = agent.kill();
+            panic!("the agent waited for a supervisor that is gone");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut agent.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "a stop, not a failure: {status:?} {err}");
+    assert_clean(&game);
+}
