@@ -82,8 +82,32 @@ impl std::fmt::Debug for Network {
 
 impl Network {
     /// The built-in systems with the sampling of `settings`, or the files
-    /// `fis1.fis`..`fis5.fis` of `settings.dir` when it is set.
+    /// `fis1.fis`..`fis5.fis` of `settings.dir` when it is set. The
+    /// built-in ones are compiled once per process and sampling, then
+    /// shared ([`Network`] is a shared handle): a load took some 2.4 ms,
+    /// about a third of an in-process game of the default scenario with
+    /// its two agents, each game of a sweep loading them again. A user's
+    /// files are read at every load, so that an edited file is seen.
     pub fn load(settings: &FisSettings) -> Result<Network, NetworkError> {
+        type Compiled = Vec<((Grid, u32), Network)>;
+        static BUILT_IN: std::sync::Mutex<Compiled> = std::sync::Mutex::new(Vec::new());
+        if settings.dir.is_some() {
+            return Network::compile(settings);
+        }
+        let key = (settings.grid, settings.points);
+        // A panic elsewhere while the list was held leaves it whole: it is
+        // only ever pushed to.
+        let mut built = BUILT_IN.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, net)) = built.iter().find(|(k, _)| *k == key) {
+            return Ok(net.clone());
+        }
+        let net = Network::compile(settings)?;
+        built.push((key, net.clone()));
+        Ok(net)
+    }
+
+    /// Every system of `settings` parsed and compiled.
+    fn compile(settings: &FisSettings) -> Result<Network, NetworkError> {
         let mut out = Vec::with_capacity(5);
         for n in 1..=5 {
             out.push(load_system(settings, n)?);
@@ -174,6 +198,45 @@ mod tests {
     fn shipped_systems_have_the_expected_shapes() {
         let n = Network::load(&FisSettings::default()).unwrap();
         assert_eq!(n.system(3).fis().rules.len(), 2601);
+    }
+
+    #[test]
+    fn built_in_systems_are_compiled_once_per_sampling_and_user_files_read_each_time() {
+        let default = FisSettings::default();
+        let (a, b) = (
+            Network::load(&default).unwrap(),
+            Network::load(&default).unwrap(),
+        );
+        assert!(
+            std::sync::Arc::ptr_eq(&a.fis, &b.fis),
+            "one compilation shared"
+        );
+        let coarse = FisSettings {
+            points: 51,
+            ..FisSettings::default()
+        };
+        let c = Network::load(&coarse).unwrap();
+        assert!(!std::sync::Arc::ptr_eq(&a.fis, &c.fis), "another sampling");
+        // A user's folder: an edited file is seen at the next load.
+        let dir = tempfile::tempdir().unwrap();
+        for i in 1..=5 {
+            std::fs::write(
+                dir.path().join(format!("fis{i}.fis")),
+                systems::shipped_text(i),
+            )
+            .unwrap();
+        }
+        let own = FisSettings {
+            dir: Some(dir.path().to_path_buf()),
+            ..FisSettings::default()
+        };
+        let first = Network::load(&own).unwrap();
+        assert_eq!(
+            first.system(2).fis().rules.len(),
+            b.system(2).fis().rules.len()
+        );
+        std::fs::write(dir.path().join("fis2.fis"), systems::shipped_text(1)).unwrap();
+        assert!(Network::load(&own).is_err(), "the edited file was read");
     }
 
     #[test]

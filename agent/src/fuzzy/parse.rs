@@ -219,6 +219,13 @@ fn parse_variable(sec: &Section<'_>) -> Result<Variable, FisError> {
 }
 
 fn rule_index(tok: &str) -> Result<i32, String> {
+    // The common case, a plain integer, read as one: the float reading
+    // was a fifth of loading the default systems. Same value, same range.
+    if let Ok(i) = tok.parse::<i32>()
+        && i.unsigned_abs() <= 1_000_000_000
+    {
+        return Ok(i);
+    }
     let x = number(tok)?;
     if x.fract() != 0.0 {
         return Err(format!(
