@@ -132,6 +132,16 @@ impl<L: Link> MultiProcess<L> {
         }
         let spawned = Instant::now();
         self.stats.restart_phases.spawn.record(spawned - reset);
+        if !by_spare {
+            // The dead process's ports, cleaned up while the new process
+            // starts: 3-4 ms of the supervisor's that were on the restart's
+            // critical path (docs/performance.md, "Restarts with warm
+            // spares"). The new ports fit beside the dead ones meanwhile
+            // (each seat's services take two), and the new process's node
+            // creation may clean them up first. A spare's predecessor is
+            // cleaned up at the next tick boundary instead.
+            self.link.clean_dead_ports();
+        }
         self.link
             .prepare_restore(i, bytes.len())
             .map_err(|e| format!("the {role} process `{cmd}` (restarted): {e}"))?;

@@ -176,10 +176,10 @@ impl Link for ShmLink {
         Ok(Vec::new())
     }
 
-    /// Frees the dead process's ports (its node), and the last restore
-    /// publisher.
+    /// Drops the last restore publisher. The dead process's ports (its
+    /// node) are cleaned up once the new process is started
+    /// ([`Link::clean_dead_ports`], called by the restart).
     fn reset_seat(&mut self, seat: usize) {
-        self.clean_dead_ports();
         if let Some(s) = self.seats.get_mut(seat) {
             s.restore = None;
         }
