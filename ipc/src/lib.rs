@@ -139,8 +139,9 @@ impl Domain {
         // some 40 % of the CPU an agent's ports cost at its start
         // (docs/performance.md, "Start-up without a fork or a scan per
         // open"). The supervisor cleans up the dead nodes itself where a
-        // process died (before a restart, at a warm spare's takeover), and
-        // node creation still cleans up.
+        // process died (as a restarted process starts, before a restarted
+        // world, at the tick after a warm spare's takeover), and node
+        // creation still cleans up.
         config.global.service.cleanup_dead_nodes_on_open = false;
         Domain {
             game,

@@ -2,7 +2,8 @@
 //! it opens (the terrain's three, then its seat's four), on services a
 //! "supervisor" node of the same process created, timed R times (wall and
 //! this thread's CPU). `cargo run --release -p peg-protocol --example
-//! open_cost [R]`; docs/performance.md, "Where an agent's start goes".
+//! open_cost [R]`; docs/performance.md, "Start-up without a fork or a
+//! scan per open".
 
 use peg_ipc::Domain;
 use peg_protocol::shm::{self, services};

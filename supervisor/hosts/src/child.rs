@@ -6,12 +6,12 @@
 //! Two ways, by who sets the parent-death signal. Any program gets it from
 //! the supervisor between `fork` and `exec` (`pre_exec`), which makes the
 //! standard library fork the whole supervisor: its page tables and
-//! mappings copied (iceoryx2 maps many segments), 1.5-6 ms a child here.
+//! mappings copied (iceoryx2 maps many segments), 1.3-6 ms a child here.
 //! peg's own `peg-agent` and `peg-world` set it themselves as they start
 //! (`peg_ipc::stop_with_parent`, told the supervisor's pid so that a death
 //! before that is seen too), so they are started without a fork
 //! (`posix_spawn`, about 0.2 ms; docs/performance.md, "Start-up without a
-//! fork").
+//! fork or a scan per open").
 
 use crate::processes::ProcessError;
 use std::os::unix::process::CommandExt;

@@ -134,7 +134,7 @@ impl<L: Link> MultiProcess<L> {
         self.stats.restart_phases.spawn.record(spawned - reset);
         if !by_spare {
             // The dead process's ports, cleaned up while the new process
-            // starts: 3-4 ms of the supervisor's that were on the restart's
+            // starts: 4-6 ms of the supervisor's that were on the restart's
             // critical path (docs/performance.md, "Restarts with warm
             // spares"). The new ports fit beside the dead ones meanwhile
             // (each seat's services take two), and the new process's node
