@@ -91,8 +91,11 @@ const RESTORE_PREFIX: &str = "restore/";
 /// supervisor, once, in answer to [`obs_kind::FINISH`]: its learner after
 /// the game's last update, as the bytes of a value file.
 pub fn learned_service(role: &str) -> String {
-    format!("learned/{role}")
+    format!("{LEARNED_PREFIX}{role}")
 }
+
+/// What every `learned/<role>` service name starts with.
+const LEARNED_PREFIX: &str = "learned/";
 
 /// Event ids on [`WORLD_EVENTS`].
 pub mod world_event {
@@ -519,17 +522,20 @@ pub mod services {
     }
 
     /// `values/<role>`, `learned/<role>` (learning modes) and
-    /// `restore/<role>`: one value file or agent state each way, one
-    /// publisher; the agent's subscribers to `restore/<role>`
-    /// ([`SEAT_PORTS`]), one subscriber to the others.
+    /// `restore/<role>`: one value file or agent state each way. The
+    /// agent's side has [`SEAT_PORTS`] (its subscriber to `values/<role>`
+    /// and `restore/<role>`, its publisher to `learned/<role>`): a
+    /// restarted agent opens its ports before the supervisor has cleaned
+    /// up the dead predecessor's (docs/processes.md, "Restarts"); the
+    /// supervisor's side has one.
     pub fn values(node: &IpcNode, d: &Domain, name: &str) -> Result<PubSub<[u8]>, IpcError> {
-        let subscribers = match name.starts_with(RESTORE_PREFIX) {
-            true => SEAT_PORTS,
-            false => 1,
+        let (publishers, subscribers) = match name.starts_with(LEARNED_PREFIX) {
+            true => (SEAT_PORTS, 1),
+            false => (1, SEAT_PORTS),
         };
         node.service_builder(&d.service(name)?)
             .publish_subscribe::<[u8]>()
-            .max_publishers(1)
+            .max_publishers(publishers)
             .max_subscribers(subscribers)
             .max_nodes(MAX_NODES)
             .history_size(0)
@@ -568,6 +574,7 @@ pub fn version_str(v: &[u8; 16]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use peg_ipc::Domain;
     use peg_world::Terrain;
 
     #[test]
@@ -610,6 +617,88 @@ mod tests {
             terrain_view(&bad, bytes),
             Err(SchemaError::Protocol { .. })
         ));
+    }
+
+    /// A restarted agent opens its ports while the dead predecessor's are
+    /// still there (the supervisor cleans them up as the new process
+    /// starts): every service with a port on the agent's side takes two
+    /// such ports, and a third is refused, so the bound is the one meant.
+    #[test]
+    fn every_agent_side_port_fits_beside_a_dead_predecessors() {
+        let d = Domain::new(&format!("proto-seat-ports-{}", std::process::id())).unwrap();
+        let supervisor = d.node("supervisor").unwrap();
+        let role = "rover";
+        let _sup = (
+            services::obs(&supervisor, &d, role)
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap(),
+            services::moves(&supervisor, &d, role)
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap(),
+            services::values(&supervisor, &d, &values_service(role))
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap(),
+            services::values(&supervisor, &d, &learned_service(role))
+                .unwrap()
+                .subscriber_builder()
+                .create()
+                .unwrap(),
+            services::values(&supervisor, &d, &restore_service(role))
+                .unwrap()
+                .publisher_builder()
+                .create()
+                .unwrap(),
+        );
+        let mut held: Vec<Box<dyn std::any::Any>> = Vec::new();
+        let mut agent_ports = |name: &str| -> Vec<String> {
+            let node = d.node(name).unwrap();
+            let mut refused = Vec::new();
+            let mut check = |what: &str, ok: bool| {
+                if !ok {
+                    refused.push(what.to_string());
+                }
+            };
+            let obs = services::obs(&node, &d, role).unwrap();
+            let moves = services::moves(&node, &d, role).unwrap();
+            let values = services::values(&node, &d, &values_service(role)).unwrap();
+            let learned = services::values(&node, &d, &learned_service(role)).unwrap();
+            let restore = services::values(&node, &d, &restore_service(role)).unwrap();
+            let ports = (
+                obs.subscriber_builder().create(),
+                moves.publisher_builder().create(),
+                values.subscriber_builder().create(),
+                learned.publisher_builder().create(),
+                restore.subscriber_builder().create(),
+            );
+            check("obs", ports.0.is_ok());
+            check("move", ports.1.is_ok());
+            check("values", ports.2.is_ok());
+            check("learned", ports.3.is_ok());
+            check("restore", ports.4.is_ok());
+            // The ports stay open, as a dead process's do.
+            held.push(Box::new((ports, node)));
+            refused
+        };
+        let first = agent_ports("agent-a");
+        let second = agent_ports("agent-b");
+        let third = agent_ports("agent-c");
+        drop(held);
+        drop(_sup);
+        drop(supervisor);
+        d.remove_all();
+        assert_eq!(first, Vec::<String>::new());
+        assert_eq!(
+            second,
+            Vec::<String>::new(),
+            "a successor beside the dead agent"
+        );
+        assert_eq!(third, ["obs", "move", "values", "learned", "restore"]);
     }
 
     #[test]
