@@ -133,6 +133,68 @@ fn a_crashed_agent_with_a_warm_spare_gives_the_uninterrupted_game() {
     assert!(by_spare >= 2, "spares took over {by_spare} of 3 crashes");
 }
 
+/// In a learning mode the spare opens the value services beside the
+/// running process's too (`values/<role>`, `learned/<role>`: two ports on
+/// the agent's side), takes the seat over and saves the same learner.
+#[test]
+fn a_warm_spare_takes_over_a_learning_agent_and_saves_the_same_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |id: &str, values: &str, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "--mode",
+            "single-learn",
+            "--seed",
+            "2",
+            "--json",
+            "--game",
+            id,
+            "--values",
+            values,
+        ];
+        args.extend_from_slice(extra);
+        let v = json(&peg(&args, d), id);
+        assert_clean(id);
+        v
+    };
+    let twin = run(&game_id("spare-learn-twin"), "twin", &[]);
+    let cmd = peg_tests::agent_cmd("--crash-at-tick 90");
+    let id = game_id("spare-learn");
+    let v = run(
+        &id,
+        "crashed",
+        &["--warm-spares", "--turn-delay-ms", "1", "--rover-cmd", &cmd],
+    );
+    assert_eq!(v["agents"]["rover"]["restarts"], 1, "{v}");
+    let ev = events(&v);
+    assert!(
+        ev.iter().all(|e| e["detail"]
+            .as_str()
+            .is_some_and(|w| w.ends_with(peg_supervisor::processes::SPARE_TOOK_OVER))),
+        "{v}"
+    );
+    assert_eq!(comparable(v), comparable(twin));
+    let files = |sub: &str| -> Vec<(String, Vec<u8>)> {
+        let mut f: Vec<_> = std::fs::read_dir(d.join(sub))
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (
+                    e.file_name().to_string_lossy().into_owned(),
+                    std::fs::read(e.path()).unwrap(),
+                )
+            })
+            .collect();
+        f.sort();
+        f
+    };
+    let saved = files("crashed");
+    assert!(!saved.is_empty(), "no value file saved");
+    assert_eq!(saved, files("twin"), "the value files differ");
+    assert!(spares_of(&id).is_empty(), "a spare is left");
+}
+
 #[test]
 fn warm_spares_are_refused_where_no_agent_process_waits() {
     let dir = tempfile::tempdir().unwrap();
