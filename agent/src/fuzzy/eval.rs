@@ -202,6 +202,34 @@ struct Scratch {
     mu: Vec<f64>,
     fired: Vec<(u32, f64)>,
     agg: Vec<f64>,
+    /// The grid path's buffers, made at its first call on the thread.
+    grid: Option<Box<GridScratch>>,
+}
+
+/// The grid path's buffers. Sized for the largest system it takes (some
+/// 14 KB), they were zeroed on the stack at every call: a `memset` that
+/// was about half of a small system's evaluation (a profile of the
+/// decision bench). Kept per thread instead: each call resets only the
+/// counts and activations of its own system's inputs and output terms,
+/// and writes every other entry before it reads it.
+struct GridScratch {
+    active: ActiveTerms,
+    alpha: [f64; GRID_MAX_OUT_TERMS],
+    terms: [(usize, f64); GRID_MAX_OUT_TERMS],
+}
+
+impl Default for GridScratch {
+    fn default() -> GridScratch {
+        GridScratch {
+            active: ActiveTerms {
+                term: [[0usize; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+                mu: [[0f64; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
+                count: [0usize; GRID_MAX_INPUTS],
+            },
+            alpha: [0f64; GRID_MAX_OUT_TERMS],
+            terms: [(0usize, 0f64); GRID_MAX_OUT_TERMS],
+        }
+    }
 }
 
 thread_local! {
@@ -446,14 +474,26 @@ impl Evaluator {
     }
 
     fn eval_grid(&self, g: &Grid, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
-        let mut active = ActiveTerms {
-            term: [[0usize; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
-            mu: [[0f64; GRID_MAX_TERMS]; GRID_MAX_INPUTS],
-            count: [0usize; GRID_MAX_INPUTS],
-        };
-        let mut alpha = [0f64; GRID_MAX_OUT_TERMS];
-        let fired = if self.fuzzify(inputs, &mut active) {
-            self.fire_grid(g, inputs.len(), &active, &mut alpha)
+        SCRATCH.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut sc) => {
+                let grid = sc.grid.get_or_insert_with(Box::default);
+                self.eval_grid_with(g, grid, inputs, outputs)
+            }
+            Err(_) => self.eval_grid_with(g, &mut GridScratch::default(), inputs, outputs),
+        })
+    }
+
+    fn eval_grid_with(
+        &self,
+        g: &Grid,
+        sc: &mut GridScratch,
+        inputs: &[f64],
+        outputs: &mut [f64],
+    ) -> FireReport {
+        sc.active.count[..inputs.len()].fill(0);
+        sc.alpha[..self.n_out_terms].fill(0.0);
+        let fired = if self.fuzzify(inputs, &mut sc.active) {
+            self.fire_grid(g, inputs.len(), &sc.active, &mut sc.alpha)
         } else {
             0
         };
@@ -461,7 +501,7 @@ impl Evaluator {
             rules_fired: fired,
             no_fire: 0,
         };
-        self.defuzzify_grid(&alpha, outputs, &mut report);
+        self.defuzzify_grid(&sc.alpha, &mut sc.terms, outputs, &mut report);
         report
     }
 
@@ -544,8 +584,13 @@ impl Evaluator {
     /// support of its fired terms, defuzzified; an output with no fired
     /// term gets the no-fire value and its bit in `report.no_fire`.
     #[inline]
-    fn defuzzify_grid(&self, alpha: &[f64], outputs: &mut [f64], report: &mut FireReport) {
-        let mut terms = [(0usize, 0f64); GRID_MAX_OUT_TERMS];
+    fn defuzzify_grid(
+        &self,
+        alpha: &[f64],
+        terms: &mut [(usize, f64); GRID_MAX_OUT_TERMS],
+        outputs: &mut [f64],
+        report: &mut FireReport,
+    ) {
         for (o, out) in self.outs.iter().enumerate() {
             let nt = self.fis.outputs[o].terms.len();
             let mut k = 0;
@@ -604,7 +649,7 @@ impl Evaluator {
     ) -> FireReport {
         let n_in = inputs.len();
         let n_out = outputs.len();
-        let Scratch { mu, fired, agg } = sc;
+        let Scratch { mu, fired, agg, .. } = sc;
         mu.clear();
         for (i, &x) in inputs.iter().enumerate() {
             mu.extend(
