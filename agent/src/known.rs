@@ -91,6 +91,9 @@ pub(crate) struct KnownMap {
     /// ([`KnownMap::coverage`]).
     enterable: u32,
     covered: u32,
+    /// The centre of the last metazone [`KnownMap::observe`] added: every
+    /// cell of that metazone is known.
+    last_centre: Option<Cell>,
 }
 
 /// In [`KnownMap::extra`], the count of covering radii sits above the
@@ -134,6 +137,7 @@ impl KnownMap {
             penalty,
             enterable: 0,
             covered: 0,
+            last_centre: None,
         }
     }
 
@@ -196,48 +200,76 @@ impl KnownMap {
     }
 
     /// Adds the cells of the metazone `w` to the known map, noting every
-    /// cell whose cost to enter changed.
+    /// cell whose cost to enter changed. Every cell of the metazone around
+    /// the centre of the last call is known already, so after a step of
+    /// one cell only the new row and column are read (some 29 cells of
+    /// 225), in the same row-major order as the whole metazone would be:
+    /// the same cells are added in the same order.
     pub(crate) fn observe(&mut self, w: &Window<'_>) {
-        for c in w.cells(METAZONE_RADIUS) {
-            let Some(i) = self.index(c) else { continue };
-            if self.known[i] != UNKNOWN {
-                continue;
-            }
-            let obstacle = w.obstacle(c);
-            let code = if obstacle.is_some() || !w.is_enterable(c) {
-                BLOCKED
-            } else if w.region(c) == Region::SlowGo {
-                SLOW_GO
-            } else {
-                GO
-            };
-            self.known[i] = code;
-            match code {
-                BLOCKED => self.extra[i] = INF,
-                SLOW_GO => self.surcharge(i, SLOW_GO_COST - GO_COST),
-                _ => {}
-            }
-            if code != BLOCKED {
-                self.enterable += 1;
-                self.covered += u32::from(self.covering_radii(i) != 0);
-            }
-            if code != GO {
-                self.changed.push(i);
-                self.roughen(c);
-            }
-            if let Some(t) = obstacle {
-                let r = match t {
-                    ObstacleType::Type1 => self.radii[0],
-                    ObstacleType::Type2 => self.radii[1],
-                };
-                for dy in -r..=r {
-                    for dx in -r..=r {
-                        let o = Cell::new(c.x + dx, c.y + dy);
-                        if let Some(j) = self.index(o) {
-                            self.cover(j);
-                            self.changed.push(j);
-                            self.roughen(o);
+        let c = w.centre();
+        let r = METAZONE_RADIUS;
+        let last = self.last_centre.replace(c);
+        match last {
+            Some(p) if p.chebyshev(c) <= 1 => {
+                for y in c.y - r..=c.y + r {
+                    if (y - p.y).abs() > r {
+                        for x in c.x - r..=c.x + r {
+                            self.observe_cell(w, Cell::new(x, y));
                         }
+                    } else if c.x != p.x {
+                        // The one cell of the row outside the last metazone.
+                        self.observe_cell(w, Cell::new(c.x + r * (c.x - p.x), y));
+                    }
+                }
+            }
+            _ => {
+                for cell in w.cells(METAZONE_RADIUS) {
+                    self.observe_cell(w, cell);
+                }
+            }
+        }
+    }
+
+    /// Adds cell `c` of the metazone `w`, if on the grid and not known yet.
+    fn observe_cell(&mut self, w: &Window<'_>, c: Cell) {
+        let Some(i) = self.index(c) else { return };
+        if self.known[i] != UNKNOWN {
+            return;
+        }
+        let obstacle = w.obstacle(c);
+        let code = if obstacle.is_some() || !w.is_enterable(c) {
+            BLOCKED
+        } else if w.region(c) == Region::SlowGo {
+            SLOW_GO
+        } else {
+            GO
+        };
+        self.known[i] = code;
+        match code {
+            BLOCKED => self.extra[i] = INF,
+            SLOW_GO => self.surcharge(i, SLOW_GO_COST - GO_COST),
+            _ => {}
+        }
+        if code != BLOCKED {
+            self.enterable += 1;
+            self.covered += u32::from(self.covering_radii(i) != 0);
+        }
+        if code != GO {
+            self.changed.push(i);
+            self.roughen(c);
+        }
+        if let Some(t) = obstacle {
+            let r = match t {
+                ObstacleType::Type1 => self.radii[0],
+                ObstacleType::Type2 => self.radii[1],
+            };
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let o = Cell::new(c.x + dx, c.y + dy);
+                    if let Some(j) = self.index(o) {
+                        self.cover(j);
+                        self.changed.push(j);
+                        self.roughen(o);
                     }
                 }
             }
@@ -253,6 +285,7 @@ impl KnownMap {
         self.changed.clear();
         self.rough = NO_ROUGH;
         (self.enterable, self.covered) = (0, 0);
+        self.last_centre = None;
         let mut cells: Vec<Cell> = memory.visits.keys().copied().collect();
         cells.sort_unstable_by_key(|c| (c.y, c.x));
         for c in cells {
@@ -462,6 +495,55 @@ mod tests {
                 map.index(at).is_some_and(|i| map.is_plain(i))
             });
             prop_assert_eq!(map.run_is_plain(c, m, n), full);
+        }
+    }
+
+    proptest! {
+        /// Observing only the new row and column after a step gives the
+        /// map, the counts and the changed cells (in order) that reading
+        /// every cell of each metazone gives, along walks of steps, stays
+        /// and jumps near the grid's edges.
+        #[test]
+        fn a_step_reads_the_new_strip_as_the_whole_metazone(
+            cells in proptest::collection::vec((0i32..30, 0i32..30, 0u8..3), 0..40),
+            start in (0i32..30, 0i32..30),
+            walk in proptest::collection::vec((0usize..9, proptest::bool::weighted(0.1)), 1..40),
+        ) {
+            let (w, h) = (30u32, 30u32);
+            let size = (w * h) as usize;
+            let (mut regions, mut obst) = (vec![0u8; size], vec![0u8; size]);
+            for &(x, y, kind) in &cells {
+                let i = (y as u32 * w + x as u32) as usize;
+                match kind {
+                    0 => obst[i] = 1 + (x % 2) as u8,
+                    1 => regions[i] = 4,
+                    _ => regions[i] = 8,
+                }
+            }
+            let t = Terrain::from_layers(w, h, vec![0.5; size], regions, obst).unwrap();
+            let (mut strip, mut whole) = (KnownMap::with_costs([1, 2], 7), KnownMap::with_costs([1, 2], 7));
+            let mut at = Cell::new(start.0, start.1);
+            for &(m, jump) in &walk {
+                at = if jump {
+                    Cell::new((at.x + 11) % 30, (at.y + 7) % 30)
+                } else if m == 8 {
+                    at
+                } else {
+                    let n = at.step(Move::ALL[m]);
+                    Cell::new(n.x.clamp(0, 29), n.y.clamp(0, 29))
+                };
+                let win = Window::new(t.view(), at);
+                strip.ensure(&win);
+                whole.ensure(&win);
+                strip.observe(&win);
+                whole.last_centre = None;
+                whole.observe(&win);
+                prop_assert_eq!(&strip.known, &whole.known);
+                prop_assert_eq!(&strip.extra, &whole.extra);
+                prop_assert_eq!(strip.coverage(), whole.coverage());
+                prop_assert_eq!(strip.rough, whole.rough);
+                prop_assert_eq!(strip.take_changed(), whole.take_changed());
+            }
         }
     }
 

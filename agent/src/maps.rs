@@ -115,13 +115,23 @@ pub fn separation(circles: &[((i32, i32), i32)], any: bool) -> Map {
         return m;
     }
     let w = if any { 1.0 } else { 1.0 / circles.len() as f64 };
-    for (i, u) in m.iter_mut().enumerate() {
-        let (dx, dy) = offset(i);
-        let covered: f64 = circles
-            .iter()
-            .filter(|((ox, oy), r)| (dx - ox).abs().max((dy - oy).abs()) <= *r)
-            .map(|_| w)
-            .sum();
+    // How many circles contain each cell, each circle counting over its
+    // own square only (clipped to the 9 x 9), not every cell testing
+    // every circle.
+    let mut count = [0u16; CELLS];
+    let r9 = PERCEPT_RADIUS;
+    for &((ox, oy), r) in circles {
+        for dy in oy.saturating_sub(r).max(-r9)..=oy.saturating_add(r).min(r9) {
+            for dx in ox.saturating_sub(r).max(-r9)..=ox.saturating_add(r).min(r9) {
+                let i = ((dy + r9) as usize) * PERCEPT_SIDE + (dx + r9) as usize;
+                count[i] = count[i].saturating_add(1);
+            }
+        }
+    }
+    for (u, &k) in m.iter_mut().zip(&count) {
+        // `w` added once per containing circle, in turn: the same sum, bit
+        // for bit, as summing over the circles that contain the cell.
+        let covered: f64 = std::iter::repeat_n(w, usize::from(k)).sum();
         *u = 1.0 - covered.min(1.0);
     }
     m
@@ -251,6 +261,29 @@ mod tests {
                         "{pos} -> {c}"
                     );
                 }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// The map counted circle by circle is the one summed cell by cell
+        /// over the circles that contain it, bit for bit.
+        #[test]
+        fn separation_counts_as_summing_over_the_containing_circles(
+            circles in proptest::collection::vec(((-6i32..=6, -6i32..=6), 0i32..=4), 0..12),
+            any: bool,
+        ) {
+            let fast = separation(&circles, any);
+            let w = if any { 1.0 } else { 1.0 / circles.len().max(1) as f64 };
+            for (i, &u) in fast.iter().enumerate() {
+                let (dx, dy) = offset(i);
+                let covered: f64 = circles
+                    .iter()
+                    .filter(|((ox, oy), r)| (dx - ox).abs().max((dy - oy).abs()) <= *r)
+                    .map(|_| w)
+                    .sum();
+                let slow = if circles.is_empty() { 1.0 } else { 1.0 - covered.min(1.0) };
+                proptest::prop_assert_eq!(u.to_bits(), slow.to_bits(), "cell {}", i);
             }
         }
     }
