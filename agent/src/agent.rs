@@ -660,7 +660,7 @@ impl Agent {
             return 0;
         }
         let view = self.pass_inputs(w);
-        self.pass(pos, target, opponent, &view, w);
+        self.pass((pos, target), opponent, &view, w, false);
         self.violations(next)
     }
 

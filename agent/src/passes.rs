@@ -210,7 +210,7 @@ impl Agent {
         }
 
         // Pass 1: the best cell of the 9 x 9 becomes the temporary destination.
-        let (maps1, mix1) = self.pass(pos, aim.target, obs.opponent, &view, w);
+        let (maps1, mix1) = self.pass((pos, aim.target), obs.opponent, &view, w, false);
         let fused1 = maps1.fuse(mix1, self.cfg.learning_tuning.map_weight);
         self.clock.lap(Phase::Fusion);
         let temp = self.temp_destination(pos, aim, &fused1, &forbidden, w);
@@ -232,7 +232,7 @@ impl Agent {
             target: temp,
             ..aim
         };
-        let (mut maps2, mix2) = self.pass(pos, temp, obs.opponent, &view, w);
+        let (mut maps2, mix2) = self.pass((pos, temp), obs.opponent, &view, w, true);
         if self.radii_coding() {
             // The `radii` state is pass 2's radii around `pos`.
             self.here = Some(self.radii_state(pos));
@@ -414,13 +414,13 @@ impl Agent {
     /// in the scratch buffers.
     pub(crate) fn pass(
         &mut self,
-        pos: Cell,
-        target: Cell,
+        (pos, target): (Cell, Cell),
         opponent: Intel,
         view: &PassInputs,
         w: &Window<'_>,
+        delay: bool,
     ) -> (Maps, PursuerMix) {
-        self.fire_systems(pos, target, view, w);
+        self.fire_systems((pos, target), view, w, delay);
         let mut result = self.build_maps(pos, &view.heights, w);
         self.clock.lap(Phase::Maps);
         let (mix, prob) = self.probability(pos, target, opponent);
@@ -430,7 +430,13 @@ impl Agent {
 
     /// The outputs of the fired systems for every obstacle of the 9 x 9
     /// towards `target` into `scratch.outs` (`SPEC §4.2`, `§6.1`).
-    fn fire_systems(&mut self, pos: Cell, target: Cell, view: &PassInputs, w: &Window<'_>) {
+    fn fire_systems(
+        &mut self,
+        (pos, target): (Cell, Cell),
+        view: &PassInputs,
+        w: &Window<'_>,
+        delay: bool,
+    ) {
         let firing = Firing {
             net: &self.net,
             cfg: &self.cfg,
@@ -440,6 +446,7 @@ impl Agent {
             view,
             w,
             clock: &self.clock,
+            delay,
         };
         let mut inputs = Inputs {
             mode: self.cfg.inputs,
@@ -504,6 +511,24 @@ struct Firing<'a> {
     view: &'a PassInputs,
     w: &'a Window<'a>,
     clock: &'a PhaseClock,
+    /// Whether the delay outputs are read (pass 2's decision only).
+    delay: bool,
+}
+
+/// The outputs of FIS1-FIS3 the agent reads, as [`Evaluator::evaluate_only`]
+/// masks: climb and goal steer (FIS1), separation (FIS2), separation and
+/// goal steer (FIS3), and the two time delays where `delay`. The
+/// probability of a trap (FIS2, FIS3) feeds no map (`SPEC §6.2`), and a
+/// delay only pass 2's decision, so they are not defuzzified where unread.
+///
+/// [`Evaluator::evaluate_only`]: crate::fuzzy::Evaluator::evaluate_only
+fn read_outputs(system: usize, delay: bool) -> u64 {
+    let delay = u64::from(delay) << 1;
+    match system {
+        1 => 0b101 | delay,
+        2 => 0b001 | delay,
+        _ => 0b101,
+    }
 }
 
 impl Firing<'_> {
@@ -533,12 +558,15 @@ impl Firing<'_> {
                 inputs.direction(self.target_bearing),
             ];
             let mut y = [0.0; 3];
-            let r = self.net.system(1).evaluate(&x, &mut y);
+            let r = self
+                .net
+                .system(1)
+                .evaluate_only(&x, &mut y, read_outputs(1, self.delay));
             self.clock.lap(Phase::fis(1));
             if r.fired(0) {
                 o.climb = Some(y[0]);
             }
-            if r.fired(1) {
+            if self.delay && r.fired(1) {
                 o.delay = o.delay.max(y[1]);
             }
             if r.fired(2) {
@@ -554,13 +582,16 @@ impl Firing<'_> {
                 inputs.attribute(attrs.lethality),
             ];
             let mut y = [0.0; 3];
-            let r = self.net.system(2).evaluate(&x, &mut y);
+            let r = self
+                .net
+                .system(2)
+                .evaluate_only(&x, &mut y, read_outputs(2, self.delay));
             self.clock.lap(Phase::fis(2));
             if r.fired(0) {
                 seps[nsep] = y[0];
                 nsep += 1;
             }
-            if r.fired(1) {
+            if self.delay && r.fired(1) {
                 o.delay = o.delay.max(y[1]);
             }
         }
@@ -572,7 +603,10 @@ impl Firing<'_> {
                 inputs.direction(self.target_bearing),
             ];
             let mut y = [0.0; 3];
-            let r = self.net.system(3).evaluate(&x, &mut y);
+            let r = self
+                .net
+                .system(3)
+                .evaluate_only(&x, &mut y, read_outputs(3, self.delay));
             self.clock.lap(Phase::fis(3));
             if r.fired(0) {
                 seps[nsep] = y[0];

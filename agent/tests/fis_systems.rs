@@ -234,6 +234,50 @@ fn grid_and_general_paths_agree_bit_for_bit() {
     }
 }
 
+/// Evaluating some outputs only gives those the values a full evaluation
+/// gives, bit for bit, and leaves the other slots alone, on the grid path
+/// and on the general one (the same systems with sum aggregation).
+#[test]
+fn evaluating_some_outputs_gives_them_the_full_values() {
+    let mut rng = Rng(0x2545F4914F6CDD1D);
+    for n in 1..=5 {
+        let shipped = systems::shipped(n);
+        let mut summed = shipped.clone();
+        summed.agg_method = peg_agent::fuzzy::AggMethod::Sum;
+        for (fis, grid) in [(shipped, true), (summed, false)] {
+            let ev = Evaluator::new(&fis, EvalOptions::matlab()).unwrap();
+            assert_eq!(ev.uses_grid_path(), grid, "fis{n}");
+            let outs = fis.outputs.len();
+            let mut x = vec![0.0; fis.inputs.len()];
+            let mut full = vec![0.0; outs];
+            for _ in 0..200 {
+                for (xi, v) in x.iter_mut().zip(&fis.inputs) {
+                    let [lo, hi] = v.range;
+                    *xi = lo + (hi - lo) * rng.uniform();
+                }
+                let all = ev.evaluate(&x, &mut full);
+                for wanted in 1..(1u64 << outs) {
+                    let mut some = vec![f64::NAN; outs];
+                    let r = ev.evaluate_only(&x, &mut some, wanted);
+                    assert_eq!(r.rules_fired, all.rules_fired, "fis{n}");
+                    for o in 0..outs {
+                        if wanted & (1 << o) != 0 {
+                            assert_eq!(
+                                some[o].to_bits(),
+                                full[o].to_bits(),
+                                "fis{n} {x:?} out {o}"
+                            );
+                            assert_eq!(r.fired(o), all.fired(o), "fis{n} out {o}");
+                        } else {
+                            assert!(some[o].is_nan(), "fis{n}: output {o} was written");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn shipped_files_parse() {
     for n in 1..=5 {

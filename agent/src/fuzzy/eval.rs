@@ -439,10 +439,23 @@ impl Evaluator {
     /// # Panics
     /// If the slice lengths do not match the system.
     pub fn evaluate(&self, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
+        self.evaluate_only(inputs, outputs, u64::MAX)
+    }
+
+    /// [`Evaluator::evaluate`] for the outputs whose bit is set in
+    /// `wanted` (bit `o` for output `o`): the others are not aggregated
+    /// nor defuzzified, their slots are left as they were and their
+    /// [`FireReport::fired`] says nothing. The wanted outputs get the
+    /// same values, bit for bit: the rules fire the same, and each
+    /// output's set is its own.
+    ///
+    /// # Panics
+    /// If the slice lengths do not match the system.
+    pub fn evaluate_only(&self, inputs: &[f64], outputs: &mut [f64], wanted: u64) -> FireReport {
         self.check_len(inputs, outputs);
         match &self.grid {
-            Some(g) => self.eval_grid(g, inputs, outputs),
-            None => self.eval_general(inputs, outputs),
+            Some(g) => self.eval_grid(g, inputs, outputs, wanted),
+            None => self.eval_general(inputs, outputs, wanted),
         }
     }
 
@@ -453,7 +466,7 @@ impl Evaluator {
     /// If the slice lengths do not match the system.
     pub fn evaluate_general(&self, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
         self.check_len(inputs, outputs);
-        self.eval_general(inputs, outputs)
+        self.eval_general(inputs, outputs, u64::MAX)
     }
 
     fn check_len(&self, inputs: &[f64], outputs: &[f64]) {
@@ -473,13 +486,15 @@ impl Evaluator {
         }
     }
 
-    fn eval_grid(&self, g: &Grid, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
+    fn eval_grid(&self, g: &Grid, inputs: &[f64], outputs: &mut [f64], wanted: u64) -> FireReport {
         SCRATCH.with(|cell| match cell.try_borrow_mut() {
             Ok(mut sc) => {
                 let grid = sc.grid.get_or_insert_with(Box::default);
-                self.eval_grid_with(g, grid, inputs, outputs)
+                self.eval_grid_with(g, grid, inputs, (outputs, wanted))
             }
-            Err(_) => self.eval_grid_with(g, &mut GridScratch::default(), inputs, outputs),
+            Err(_) => {
+                self.eval_grid_with(g, &mut GridScratch::default(), inputs, (outputs, wanted))
+            }
         })
     }
 
@@ -488,7 +503,7 @@ impl Evaluator {
         g: &Grid,
         sc: &mut GridScratch,
         inputs: &[f64],
-        outputs: &mut [f64],
+        (outputs, wanted): (&mut [f64], u64),
     ) -> FireReport {
         sc.active.count[..inputs.len()].fill(0);
         sc.alpha[..self.n_out_terms].fill(0.0);
@@ -501,7 +516,7 @@ impl Evaluator {
             rules_fired: fired,
             no_fire: 0,
         };
-        self.defuzzify_grid(&sc.alpha, &mut sc.terms, outputs, &mut report);
+        self.defuzzify_grid(&sc.alpha, &mut sc.terms, (outputs, wanted), &mut report);
         report
     }
 
@@ -588,10 +603,13 @@ impl Evaluator {
         &self,
         alpha: &[f64],
         terms: &mut [(usize, f64); GRID_MAX_OUT_TERMS],
-        outputs: &mut [f64],
+        (outputs, wanted): (&mut [f64], u64),
         report: &mut FireReport,
     ) {
         for (o, out) in self.outs.iter().enumerate() {
+            if wanted & (1 << o) == 0 {
+                continue;
+            }
             let nt = self.fis.outputs[o].terms.len();
             let mut k = 0;
             let (mut s0, mut s1) = (usize::MAX, 0);
@@ -634,10 +652,10 @@ impl Evaluator {
         }
     }
 
-    fn eval_general(&self, inputs: &[f64], outputs: &mut [f64]) -> FireReport {
+    fn eval_general(&self, inputs: &[f64], outputs: &mut [f64], wanted: u64) -> FireReport {
         SCRATCH.with(|cell| match cell.try_borrow_mut() {
-            Ok(mut sc) => self.eval_general_with(&mut sc, inputs, outputs),
-            Err(_) => self.eval_general_with(&mut Scratch::default(), inputs, outputs),
+            Ok(mut sc) => self.eval_general_with(&mut sc, inputs, (outputs, wanted)),
+            Err(_) => self.eval_general_with(&mut Scratch::default(), inputs, (outputs, wanted)),
         })
     }
 
@@ -645,7 +663,7 @@ impl Evaluator {
         &self,
         sc: &mut Scratch,
         inputs: &[f64],
-        outputs: &mut [f64],
+        (outputs, wanted): (&mut [f64], u64),
     ) -> FireReport {
         let n_in = inputs.len();
         let n_out = outputs.len();
@@ -692,6 +710,9 @@ impl Evaluator {
         agg.clear();
         agg.resize(n, 0.0);
         for (o, out) in self.outs.iter().enumerate() {
+            if wanted & (1 << o) == 0 {
+                continue;
+            }
             agg.iter_mut().for_each(|y| *y = 0.0);
             let mut touched = false;
             for &(r, a) in fired.iter() {
