@@ -467,18 +467,7 @@ mod tests {
             m in 0usize..8,
             n in 0u32..30,
         ) {
-            let (w, h) = (24u32, 24u32);
-            let size = (w * h) as usize;
-            let (mut regions, mut obst) = (vec![0u8; size], vec![0u8; size]);
-            for &(x, y, kind) in &cells {
-                let i = (y as u32 * w + x as u32) as usize;
-                match kind {
-                    0 => obst[i] = 1,
-                    1 => regions[i] = 4,
-                    _ => regions[i] = 8,
-                }
-            }
-            let t = Terrain::from_layers(w, h, vec![0.5; size], regions, obst).unwrap();
+            let t = scattered(24, &cells, false);
             let mut map = KnownMap::with_costs([1, 2], 7);
             for &(x, y) in &eyes {
                 let win = Window::new(t.view(), Cell::new(x, y));
@@ -509,18 +498,7 @@ mod tests {
             start in (0i32..30, 0i32..30),
             walk in proptest::collection::vec((0usize..9, proptest::bool::weighted(0.1)), 1..40),
         ) {
-            let (w, h) = (30u32, 30u32);
-            let size = (w * h) as usize;
-            let (mut regions, mut obst) = (vec![0u8; size], vec![0u8; size]);
-            for &(x, y, kind) in &cells {
-                let i = (y as u32 * w + x as u32) as usize;
-                match kind {
-                    0 => obst[i] = 1 + (x % 2) as u8,
-                    1 => regions[i] = 4,
-                    _ => regions[i] = 8,
-                }
-            }
-            let t = Terrain::from_layers(w, h, vec![0.5; size], regions, obst).unwrap();
+            let t = scattered(30, &cells, true);
             let (mut strip, mut whole) = (KnownMap::with_costs([1, 2], 7), KnownMap::with_costs([1, 2], 7));
             let mut at = Cell::new(start.0, start.1);
             for &(m, jump) in &walk {
@@ -545,6 +523,23 @@ mod tests {
                 prop_assert_eq!(strip.take_changed(), whole.take_changed());
             }
         }
+    }
+
+    /// A flat `side` x `side` terrain with an obstacle (kind 0; of type 1,
+    /// or of both types by column with `two_types`), a slow-go cell (1) or
+    /// a no-go cell (2) at each of `cells`.
+    fn scattered(side: u32, cells: &[(i32, i32, u8)], two_types: bool) -> Terrain {
+        let size = (side * side) as usize;
+        let (mut regions, mut obst) = (vec![0u8; size], vec![0u8; size]);
+        for &(x, y, kind) in cells {
+            let i = (y as u32 * side + x as u32) as usize;
+            match kind {
+                0 => obst[i] = 1 + u8::from(two_types && x % 2 == 1),
+                1 => regions[i] = 4,
+                _ => regions[i] = 8,
+            }
+        }
+        Terrain::from_layers(side, side, vec![0.5; size], regions, obst).unwrap()
     }
 
     /// Whether every cell of the run lies on the grid.

@@ -100,6 +100,23 @@ pub const TINY_SWEEP: &str = "scenario = \"tiny.toml\"\nseeds = { from = 1, to =
 pub const TRANSPORTS: [&str; 3] = ["iceoryx2", "uds", "zenoh"];
 
 /// The JSON a successful command printed; panics with its stderr otherwise.
+/// The files of `dir` by name with their bytes, sorted (value files of a
+/// learning game, to compare two layouts' or two runs' learning).
+pub fn value_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
 pub fn json(o: &Output, what: &str) -> Value {
     assert!(o.status.success(), "{what}: {}", stderr(o));
     serde_json::from_slice(&o.stdout)

@@ -6,7 +6,7 @@
 //!
 //! Every test names its own game ids, so the tests run in parallel.
 
-use peg_tests::{assert_clean, bin, game_id, json, peg, stderr, untimed};
+use peg_tests::{assert_clean, bin, game_id, json, peg, stderr, untimed, value_files};
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -15,22 +15,6 @@ use std::time::{Duration, Instant};
 /// The modes whose layouts must agree.
 const MODES: &[&str] = &["single", "single-learn", "pe", "pe-learn"];
 const SEEDS: &[u64] = &[1, 2, 3];
-
-/// The value files of `dir` by name, for comparing two layouts' learning.
-fn value_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let e = e.unwrap();
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    out.sort();
-    out
-}
 
 #[test]
 fn both_layouts_give_the_same_game_for_every_mode_and_seed() {

@@ -175,23 +175,13 @@ fn a_warm_spare_takes_over_a_learning_agent_and_saves_the_same_values() {
         "{v}"
     );
     assert_eq!(comparable(v), comparable(twin));
-    let files = |sub: &str| -> Vec<(String, Vec<u8>)> {
-        let mut f: Vec<_> = std::fs::read_dir(d.join(sub))
-            .unwrap()
-            .map(|e| {
-                let e = e.unwrap();
-                (
-                    e.file_name().to_string_lossy().into_owned(),
-                    std::fs::read(e.path()).unwrap(),
-                )
-            })
-            .collect();
-        f.sort();
-        f
-    };
-    let saved = files("crashed");
+    let saved = peg_tests::value_files(&d.join("crashed"));
     assert!(!saved.is_empty(), "no value file saved");
-    assert_eq!(saved, files("twin"), "the value files differ");
+    assert_eq!(
+        saved,
+        peg_tests::value_files(&d.join("twin")),
+        "the value files differ"
+    );
     assert!(spares_of(&id).is_empty(), "a spare is left");
 }
 
