@@ -168,6 +168,7 @@ fn a_warm_spare_takes_over_a_learning_agent_and_saves_the_same_values() {
     );
     assert_eq!(v["agents"]["rover"]["restarts"], 1, "{v}");
     let ev = events(&v);
+    assert_eq!(ev.len(), 1, "{v}");
     assert!(
         ev.iter().all(|e| e["detail"]
             .as_str()

@@ -658,12 +658,6 @@ mod tests {
         let mut held: Vec<Box<dyn std::any::Any>> = Vec::new();
         let mut agent_ports = |name: &str| -> Vec<String> {
             let node = d.node(name).unwrap();
-            let mut refused = Vec::new();
-            let mut check = |what: &str, ok: bool| {
-                if !ok {
-                    refused.push(what.to_string());
-                }
-            };
             let obs = services::obs(&node, &d, role).unwrap();
             let moves = services::moves(&node, &d, role).unwrap();
             let values = services::values(&node, &d, &values_service(role)).unwrap();
@@ -676,11 +670,18 @@ mod tests {
                 learned.publisher_builder().create(),
                 restore.subscriber_builder().create(),
             );
-            check("obs", ports.0.is_ok());
-            check("move", ports.1.is_ok());
-            check("values", ports.2.is_ok());
-            check("learned", ports.3.is_ok());
-            check("restore", ports.4.is_ok());
+            let opened = [
+                ("obs", ports.0.is_ok()),
+                ("move", ports.1.is_ok()),
+                ("values", ports.2.is_ok()),
+                ("learned", ports.3.is_ok()),
+                ("restore", ports.4.is_ok()),
+            ];
+            let refused = opened
+                .into_iter()
+                .filter(|(_, ok)| !ok)
+                .map(|(what, _)| what.to_string())
+                .collect();
             // The ports stay open, as a dead process's do.
             held.push(Box::new((ports, node)));
             refused
